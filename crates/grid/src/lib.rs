@@ -1,0 +1,26 @@
+//! The paper's discrete table-cleaning domain (Ye et al., "Contextual Affordances for Safe
+//! Exploration in Robotic Scenarios", HARL@ICRA 2024).
+//!
+//! A table of `width × height` cells, each clean or dirty, holds a cup and a sponge; a robotic
+//! arm moves over the cells and picks up, puts down and cleans. This crate has the state and its
+//! single-integer encoding, the actions, the transition rules with their failed states, the
+//! paper's reward, the Gymnasium-shaped [`Env`] trait and [`GridEnv`], which implements it from
+//! the rules alone. It has no physics and does no I/O.
+
+mod action;
+mod affordance;
+mod env;
+mod error;
+mod grid;
+mod rules;
+mod scene;
+mod state;
+
+pub use action::{Action, ActionMask};
+pub use affordance::{Affordances, NoAffordances};
+pub use env::{Env, GridEnv, Info, Step, Truncation};
+pub use error::GridError;
+pub use grid::{Grid, MAX_CELLS, MAX_SIDE};
+pub use rules::{Effect, Failure, REWARD_FAILED, REWARD_FINAL, REWARD_STEP, Status, Transition};
+pub use scene::{Placement, PlacementKind, Scene, StartSpec, TableSpec};
+pub use state::{Cell, Object, State, StateCode};

@@ -1,0 +1,117 @@
+//! Independent runs of the grid backend, one per (scene, method, seed), in parallel.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use tabletop_grid::{GridEnv, Scene};
+
+use crate::eval::{Evaluation, evaluate};
+use crate::oracle::OracleNoise;
+use crate::policy::Mode;
+use crate::qtable::QTable;
+use crate::sarsa::{EpisodeRecord, Learner, NoObserver, Observer, SarsaConfig, train};
+use crate::source::AffordanceSpec;
+
+/// How a run learns: its affordance source and where affordances restrict the choice.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Method {
+    pub affordances: AffordanceSpec,
+    pub mode: Mode,
+}
+
+impl Method {
+    /// The paper's classic SARSA.
+    pub fn classic() -> Method {
+        Method {
+            affordances: AffordanceSpec::None,
+            mode: Mode::Explore,
+        }
+    }
+
+    /// The paper's affordances method (Algorithm 2), or its shielded variant, with a fixed-noise
+    /// oracle of the given accuracy.
+    pub fn oracle(accuracy: f64, mode: Mode) -> Method {
+        Method {
+            affordances: AffordanceSpec::Oracle {
+                accuracy,
+                noise: OracleNoise::Fixed,
+            },
+            mode,
+        }
+    }
+
+    /// `classic`, `affordances (explore)`, `affordances (shield)`.
+    pub fn label(&self) -> String {
+        match self.affordances {
+            AffordanceSpec::None => "classic".into(),
+            _ => format!("affordances ({})", self.mode.name()),
+        }
+    }
+}
+
+/// One grid-backend run.
+#[derive(Clone, Debug)]
+pub struct RunSpec {
+    pub scene: Scene,
+    pub method: Method,
+    pub sarsa: SarsaConfig,
+    pub episodes: u32,
+    pub max_steps: u32,
+    pub seed: u64,
+    /// Greedy episodes after training.
+    pub eval_episodes: u32,
+    /// Largest dense Q-table, in bytes.
+    pub dense_budget: u64,
+}
+
+/// What a run produced.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub records: Vec<EpisodeRecord>,
+    pub evaluation: Evaluation,
+    pub q: QTable,
+}
+
+impl RunSpec {
+    /// Trains, then evaluates the greedy policy.
+    pub fn run(&self) -> RunResult {
+        self.run_observed(&mut NoObserver)
+    }
+
+    /// [`RunSpec::run`], with `observer` watching training.
+    pub fn run_observed<O: Observer + ?Sized>(&self, observer: &mut O) -> RunResult {
+        let mut env = GridEnv::new(self.scene, self.max_steps);
+        let grid = self.scene.grid;
+        let mut affordances = self.method.affordances.build_for_run(grid, self.seed);
+        let q = QTable::new(&grid, self.dense_budget);
+        let mut learner = Learner::new(q, self.sarsa, self.method.mode, &env, self.seed);
+        let records = train(
+            &mut learner,
+            &mut env,
+            &mut affordances,
+            self.episodes,
+            observer,
+        );
+        let evaluation = evaluate(
+            &mut env,
+            &learner.q,
+            &mut affordances,
+            self.method.mode,
+            self.eval_episodes,
+            self.seed,
+        );
+        RunResult {
+            records,
+            evaluation,
+            q: learner.q,
+        }
+    }
+}
+
+/// Runs every spec on rayon's pool and maps each result with `keep` (so that large Q-tables
+/// can be dropped early); the output is in the order of `specs`, whatever the thread count.
+pub fn run_all<T: Send>(
+    specs: &[RunSpec],
+    keep: impl Fn(&RunSpec, RunResult) -> T + Sync,
+) -> Vec<T> {
+    specs.par_iter().map(|spec| keep(spec, spec.run())).collect()
+}

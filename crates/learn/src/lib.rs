@@ -1,0 +1,25 @@
+//! SARSA with contextual affordances (Ye et al., HARL@ICRA 2024), generic over any
+//! [`tabletop_grid::Env`]: ε-greedy action selection with and without affordances, affordance
+//! sources, Q-tables that stay small on large tables, training, evaluation and metrics.
+
+mod checkpoint;
+mod eval;
+mod experiment;
+mod metrics;
+mod oracle;
+mod policy;
+mod qtable;
+mod sarsa;
+mod seed;
+mod source;
+
+pub use checkpoint::{CHECKPOINT_VERSION, Checkpoint, CheckpointError};
+pub use eval::{Evaluation, evaluate};
+pub use experiment::{Method, RunResult, RunSpec, run_all};
+pub use metrics::{MeanStd, TrainingSummary, episodes_csv, moving_average};
+pub use oracle::{Oracle, OracleNoise};
+pub use policy::{Choice, EpsilonGreedy, Mode, greedy};
+pub use qtable::{DEFAULT_DENSE_BUDGET, QTable, Storage};
+pub use sarsa::{EpisodeRecord, Learner, NoObserver, Observer, Outcome, SarsaConfig, train};
+pub use seed::episode_seed;
+pub use source::{AffordanceSpec, AffordanceSource};

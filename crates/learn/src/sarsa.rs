@@ -1,0 +1,203 @@
+//! SARSA (Rummery & Niranjan 1994) as the paper uses it: on-policy TD control with ε-greedy
+//! selection, optionally restricted by contextual affordances.
+
+use rand::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+use tabletop_grid::{Action, Affordances, Env, StateCode, Status, Step};
+
+use crate::policy::{EpsilonGreedy, Mode};
+use crate::qtable::QTable;
+use crate::seed::{episode_seed, stream_seed};
+
+/// Seed streams of a run.
+pub(crate) const AGENT_STREAM: u64 = 1;
+pub(crate) const AFFORDANCE_STREAM: u64 = 2;
+pub(crate) const EVAL_STREAM: u64 = 3;
+
+/// The paper's hyper-parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SarsaConfig {
+    /// Learning rate α.
+    pub alpha: f64,
+    /// Discount γ.
+    pub gamma: f64,
+    /// Exploration rate ε.
+    pub epsilon: f64,
+}
+
+impl Default for SarsaConfig {
+    fn default() -> Self {
+        SarsaConfig {
+            alpha: 0.3,
+            gamma: 0.9,
+            epsilon: 0.1,
+        }
+    }
+}
+
+impl SarsaConfig {
+    /// Checks each parameter's range; the message names it.
+    pub fn validate(&self) -> Result<(), String> {
+        let checks = [
+            ("alpha", self.alpha, "(0, 1]", self.alpha > 0.0 && self.alpha <= 1.0),
+            ("gamma", self.gamma, "[0, 1]", (0.0..=1.0).contains(&self.gamma)),
+            ("epsilon", self.epsilon, "[0, 1]", (0.0..=1.0).contains(&self.epsilon)),
+        ];
+        for (name, value, range, ok) in checks {
+            if !ok {
+                return Err(format!("{name} = {value} is out of range: expected {range}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// How an episode ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Outcome {
+    Final,
+    Failed,
+    Truncated,
+}
+
+impl Outcome {
+    /// How an episode that stopped at a step of this status ended.
+    pub fn of(status: Status) -> Outcome {
+        match status {
+            Status::Final => Outcome::Final,
+            Status::Failed => Outcome::Failed,
+            Status::Running => Outcome::Truncated,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Final => "final",
+            Outcome::Failed => "failed",
+            Outcome::Truncated => "truncated",
+        }
+    }
+}
+
+/// One training or evaluation episode.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeRecord {
+    pub episode: u32,
+    /// Sum of rewards (undiscounted), as the paper's "collected reward".
+    pub ret: f64,
+    pub steps: u32,
+    pub outcome: Outcome,
+    /// Actions drawn by the random branch.
+    pub explorations: u32,
+    /// Random draws that affordances restricted to a strict subset of the actions.
+    pub restricted: u32,
+}
+
+/// Watches training; every method defaults to doing nothing, so an unused hook costs nothing.
+pub trait Observer {
+    /// After each step: the state and action it started from, and what came of it.
+    fn on_step(&mut self, _state: StateCode, _action: Action, _step: &Step) {}
+    fn on_episode(&mut self, _record: &EpisodeRecord) {}
+}
+
+/// An [`Observer`] that watches nothing.
+pub struct NoObserver;
+impl Observer for NoObserver {}
+
+/// A SARSA agent: its Q-table, its selection rule and its random stream.
+pub struct Learner {
+    pub q: QTable,
+    pub config: SarsaConfig,
+    policy: EpsilonGreedy,
+    rng: Pcg64Mcg,
+    seed: u64,
+    episodes: u32,
+}
+
+impl Learner {
+    /// A fresh agent for `env`'s table (or one continuing from `q`), seeded with the run's seed.
+    pub fn new(q: QTable, config: SarsaConfig, mode: Mode, env: &impl Env, seed: u64) -> Learner {
+        Learner {
+            q,
+            config,
+            policy: EpsilonGreedy::new(config.epsilon, mode, env.grid().all_actions()),
+            rng: Pcg64Mcg::seed_from_u64(stream_seed(seed, AGENT_STREAM)),
+            seed,
+            episodes: 0,
+        }
+    }
+
+    /// Episodes run so far.
+    pub fn episodes(&self) -> u32 {
+        self.episodes
+    }
+
+    /// One episode of SARSA, read top to bottom as in the paper.
+    pub fn run_episode<E: Env, A: Affordances + ?Sized, O: Observer + ?Sized>(
+        &mut self,
+        env: &mut E,
+        affordances: &mut A,
+        observer: &mut O,
+    ) -> EpisodeRecord {
+        // Q-values are f32: a dense 7x1 table stays at 4 MB.
+        let (alpha, gamma) = (self.config.alpha as f32, self.config.gamma as f32);
+        let mut record = EpisodeRecord {
+            episode: self.episodes,
+            ret: 0.0,
+            steps: 0,
+            outcome: Outcome::Truncated,
+            explorations: 0,
+            restricted: 0,
+        };
+        let mut s = env.reset(episode_seed(self.seed, self.episodes));
+        let mut choice = self.policy.select(self.q.row(s), s, affordances, &mut self.rng);
+        loop {
+            let a = choice.action;
+            record.explorations += choice.explored as u32;
+            record.restricted += choice.restricted as u32;
+
+            let step = env.step(a);
+            observer.on_step(s, a, &step);
+            let (r, s_next) = (step.reward, step.observation);
+            record.ret += r as f64;
+            record.steps += 1;
+
+            // Q(s_t, a_t) ← Q(s_t, a_t) + α [r_{t+1} + γ Q(s_{t+1}, a_{t+1}) − Q(s_t, a_t)],
+            // where a terminal s_{t+1} has no successor value.
+            let q_next = if step.terminated {
+                0.0
+            } else {
+                let row = self.q.row(s_next);
+                choice = self.policy.select(row, s_next, affordances, &mut self.rng);
+                row[choice.action.index()]
+            };
+            let q_sa = self.q.value_mut(s, a);
+            *q_sa += alpha * (r + gamma * q_next - *q_sa);
+
+            if step.terminated || step.truncated {
+                record.outcome = Outcome::of(step.info.status);
+                break;
+            }
+            s = s_next;
+        }
+        self.episodes += 1;
+        observer.on_episode(&record);
+        record
+    }
+}
+
+/// Trains for `episodes` episodes and returns the per-episode records.
+pub fn train<E: Env, A: Affordances + ?Sized, O: Observer + ?Sized>(
+    learner: &mut Learner,
+    env: &mut E,
+    affordances: &mut A,
+    episodes: u32,
+    observer: &mut O,
+) -> Vec<EpisodeRecord> {
+    (0..episodes)
+        .map(|_| learner.run_episode(env, affordances, observer))
+        .collect()
+}

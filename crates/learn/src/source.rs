@@ -1,0 +1,75 @@
+//! Affordance sources chosen at run time, behind one [`Affordances`] type.
+
+use serde::{Deserialize, Serialize};
+use tabletop_grid::{ActionMask, Affordances, Grid, NoAffordances, StateCode};
+
+use crate::oracle::{Oracle, OracleNoise};
+use crate::sarsa::AFFORDANCE_STREAM;
+use crate::seed::stream_seed;
+
+/// Which affordance source a run uses, as written in its config.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "source", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum AffordanceSpec {
+    /// Every action afforded: classic SARSA.
+    None,
+    /// The true rules with label accuracy `accuracy`.
+    Oracle { accuracy: f64, noise: OracleNoise },
+}
+
+impl AffordanceSpec {
+    /// Checks the spec's numbers; the message names the field and the accepted range.
+    pub fn validate(&self) -> Result<(), String> {
+        match self {
+            AffordanceSpec::Oracle { accuracy, .. } if !(0.0..=1.0).contains(accuracy) => Err(
+                format!("accuracy = {accuracy} is out of range: expected a number in [0, 1]"),
+            ),
+            _ => Ok(()),
+        }
+    }
+
+    /// A short human label: `none`, `oracle 0.9 fixed`.
+    pub fn label(&self) -> String {
+        match self {
+            AffordanceSpec::None => "none".into(),
+            AffordanceSpec::Oracle { accuracy, noise } => {
+                format!("oracle {accuracy} {}", noise.name())
+            }
+        }
+    }
+
+    /// The source a run seeded `run_seed` uses on `grid`: the same wrong labels each time.
+    pub fn build_for_run(&self, grid: Grid, run_seed: u64) -> AffordanceSource {
+        self.build(grid, stream_seed(run_seed, AFFORDANCE_STREAM))
+    }
+
+    /// The source on `grid`; `seed` fixes an oracle's wrong labels.
+    pub fn build(&self, grid: Grid, seed: u64) -> AffordanceSource {
+        match *self {
+            AffordanceSpec::None => AffordanceSource::None(NoAffordances::new(&grid)),
+            AffordanceSpec::Oracle { accuracy, noise } => {
+                AffordanceSource::Oracle(Oracle::new(grid, accuracy, noise, seed))
+            }
+        }
+    }
+}
+
+/// A source picked at run time. The built-in ones are matched, not called through a pointer,
+/// so the choice costs a predictable branch on the hot path.
+pub enum AffordanceSource {
+    None(NoAffordances),
+    Oracle(Oracle),
+    /// Any other source, such as a learned model.
+    Other(Box<dyn Affordances + Send>),
+}
+
+impl Affordances for AffordanceSource {
+    #[inline]
+    fn afforded(&mut self, state: StateCode) -> ActionMask {
+        match self {
+            AffordanceSource::None(s) => s.afforded(state),
+            AffordanceSource::Oracle(s) => s.afforded(state),
+            AffordanceSource::Other(s) => s.afforded(state),
+        }
+    }
+}

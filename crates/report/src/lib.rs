@@ -1,0 +1,13 @@
+//! Reports: learning-curve plots (headless PNG with an embedded font) and the paper's
+//! reproduction — its experiment grid, tables and Figure-2-style plots.
+
+mod markdown;
+mod plot;
+mod reproduce;
+
+pub use markdown::Table;
+pub use plot::{Curve, Figure, PlotError, Stroke};
+pub use reproduce::{
+    MethodReport, PAPER_EVALUATION, PaperReport, ReproduceConfig, SizeReport, TableIIIRow, thousands,
+    reproduce,
+};

@@ -1,0 +1,167 @@
+//! Line plots with shaded bands, drawn headless to PNG.
+
+use std::path::Path;
+use std::sync::Once;
+
+use plotters::prelude::*;
+use thiserror::Error;
+
+/// DejaVu Sans, embedded so that plots render the same on any machine (no system fonts needed).
+static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
+const FONT_NAME: &str = "tabletop-sans";
+
+#[derive(Debug, Error)]
+#[error("cannot draw {path}: {message}")]
+pub struct PlotError {
+    pub path: String,
+    pub message: String,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stroke {
+    Solid,
+    Dashed,
+    Dotted,
+}
+
+/// One line, optionally with a band around it (for example ± one standard deviation).
+#[derive(Clone, Debug)]
+pub struct Curve {
+    pub label: String,
+    /// Index into the palette: blue, orange, green, red, purple.
+    pub color: usize,
+    pub stroke: Stroke,
+    /// Line width in pixels.
+    pub width: u32,
+    /// Opacity of the line, 0 to 1.
+    pub opacity: f64,
+    /// `y` for `x = 0, 1, 2…`
+    pub values: Vec<f64>,
+    pub band: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+impl Curve {
+    pub fn line(label: impl Into<String>, color: usize, stroke: Stroke, values: Vec<f64>) -> Curve {
+        Curve {
+            label: label.into(),
+            color,
+            stroke,
+            width: 2,
+            opacity: 1.0,
+            values,
+            band: None,
+        }
+    }
+}
+
+/// A chart of curves over a shared x axis.
+#[derive(Clone, Debug)]
+pub struct Figure {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub curves: Vec<Curve>,
+    /// `(min, max)` of the y axis; from the data when `None`.
+    pub y_range: Option<(f64, f64)>,
+}
+
+// Matplotlib's default cycle, so the paper's blue-solid / orange-dashed pairing reads the same.
+const PALETTE: [RGBColor; 5] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+];
+
+impl Figure {
+    /// Draws the figure to a PNG at `path` (`width × height` pixels).
+    pub fn save_png(&self, path: &Path, width: u32, height: u32) -> Result<(), PlotError> {
+        static REGISTER: Once = Once::new();
+        REGISTER.call_once(|| {
+            plotters::style::register_font(FONT_NAME, FontStyle::Normal, FONT)
+                .unwrap_or_else(|_| panic!("the embedded font is valid"));
+        });
+        self.draw(path, width, height).map_err(|e| PlotError {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })
+    }
+
+    fn draw(&self, path: &Path, width: u32, height: u32) -> Result<(), Box<dyn std::error::Error>> {
+        let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let n = self.curves.iter().map(|c| c.values.len()).max().unwrap_or(1).max(2);
+        let (y_min, y_max) = self.y_range.unwrap_or_else(|| self.data_range());
+        let font = |size: u32| (FONT_NAME, size).into_font();
+        let mut chart = ChartBuilder::on(&root)
+            .caption(&self.title, font(22))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0f64..(n - 1) as f64, y_min..y_max)?;
+        chart
+            .configure_mesh()
+            .x_desc(&self.x_label)
+            .y_desc(&self.y_label)
+            .label_style(font(14))
+            .axis_desc_style(font(16))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        for curve in &self.curves {
+            let color = PALETTE[curve.color % PALETTE.len()];
+            if let Some((lower, upper)) = &curve.band {
+                let outline: Vec<(f64, f64)> = lower
+                    .iter()
+                    .enumerate()
+                    .map(|(x, &y)| (x as f64, y.max(y_min)))
+                    .chain(upper.iter().enumerate().rev().map(|(x, &y)| (x as f64, y.min(y_max))))
+                    .collect();
+                chart.draw_series(std::iter::once(Polygon::new(outline, color.mix(0.18).filled())))?;
+            }
+            let points: Vec<(f64, f64)> = curve
+                .values
+                .iter()
+                .enumerate()
+                .map(|(x, &y)| (x as f64, y))
+                .collect();
+            let style = color.mix(curve.opacity).stroke_width(curve.width);
+            let legend_style = style;
+            let series = match curve.stroke {
+                Stroke::Solid => chart.draw_series(LineSeries::new(points, style))?,
+                Stroke::Dashed => chart.draw_series(DashedLineSeries::new(points, 10, 6, style))?,
+                Stroke::Dotted => chart.draw_series(DashedLineSeries::new(points, 3, 5, style))?,
+            };
+            if !curve.label.is_empty() {
+                series
+                    .label(&curve.label)
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], legend_style));
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .label_font(font(14))
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(200, 200, 200))
+            .draw()?;
+        root.present()?;
+        Ok(())
+    }
+
+    fn data_range(&self) -> (f64, f64) {
+        let values = self.curves.iter().flat_map(|c| {
+            let band = c.band.iter().flat_map(|(l, u)| l.iter().chain(u.iter()));
+            c.values.iter().chain(band).copied()
+        });
+        let (lo, hi) = values
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        if lo > hi {
+            (-1.0, 1.0)
+        } else {
+            let pad = ((hi - lo) * 0.05).max(0.05);
+            (lo - pad, hi + pad)
+        }
+    }
+}

@@ -1,0 +1,324 @@
+//! The paper's experiment grid: every table size × {classic, affordances (explore), affordances
+//! (shield)} × seeds, run in parallel, summarised as its tables and Figure 2.
+
+use serde::Serialize;
+use tabletop_grid::Scene;
+use tabletop_learn::{
+    MeanStd, Method, Mode, RunSpec, SarsaConfig, TrainingSummary, moving_average, run_all,
+};
+
+use crate::markdown::Table;
+use crate::plot::{Curve, Figure, Stroke};
+
+/// The paper's commented-out evaluation table: (width, height, classic, affordances), each
+/// (mean, std) of the greedy return.
+pub const PAPER_EVALUATION: [(u32, u32, (f64, f64), (f64, f64)); 7] = [
+    (3, 1, (0.57, 0.69), (0.86, 0.06)),
+    (4, 1, (-0.01, 0.94), (0.20, 0.88)),
+    (5, 1, (-0.65, 0.72), (0.004, 0.91)),
+    (6, 1, (-0.83, 0.53), (-0.11, 0.89)),
+    (7, 1, (-0.89, 0.42), (-0.93, 0.33)),
+    (2, 2, (0.28, 0.87), (0.71, 0.48)),
+    (3, 2, (-0.13, 0.92), (0.49, 0.69)),
+];
+
+/// What to run.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReproduceConfig {
+    /// (name, scene) per table size, in report order.
+    #[serde(skip)]
+    pub scenes: Vec<(String, Scene)>,
+    pub seeds: u32,
+    pub episodes: u32,
+    pub max_steps: u32,
+    pub accuracy: f64,
+    pub eval_episodes: u32,
+    pub sarsa: SarsaConfig,
+    pub dense_budget: u64,
+    /// Moving-average window of the figures, in episodes.
+    pub window: usize,
+}
+
+impl ReproduceConfig {
+    /// The three methods compared, in report order.
+    pub fn methods(&self) -> [Method; 3] {
+        [
+            Method::classic(),
+            Method::oracle(self.accuracy, Mode::Explore),
+            Method::oracle(self.accuracy, Mode::Shield),
+        ]
+    }
+
+    /// Every run, grouped by scene, then method, then seed.
+    pub fn specs(&self) -> Vec<RunSpec> {
+        let mut specs = Vec::new();
+        for (_, scene) in &self.scenes {
+            for method in self.methods() {
+                for seed in 0..self.seeds as u64 {
+                    specs.push(RunSpec {
+                        scene: *scene,
+                        method: method.clone(),
+                        sarsa: self.sarsa,
+                        episodes: self.episodes,
+                        max_steps: self.max_steps,
+                        seed,
+                        eval_episodes: self.eval_episodes,
+                        dense_budget: self.dense_budget,
+                    });
+                }
+            }
+        }
+        specs
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct TableIIIRow {
+    pub size: String,
+    pub states: u64,
+    pub pairs: u64,
+}
+
+/// One method on one table size, over all seeds.
+#[derive(Clone, Debug, Serialize)]
+pub struct MethodReport {
+    pub method: String,
+    /// Greedy return, over every evaluation episode of every seed.
+    pub evaluation: MeanStd,
+    pub evaluation_success_rate: f64,
+    /// Failed training episodes per run.
+    pub training_failures: MeanStd,
+    /// Mean return of the last 100 training episodes, per run.
+    pub last_100_return: MeanStd,
+    /// Training episodes that reached the final state, per run.
+    pub training_finals: MeanStd,
+    /// Exploratory draws that affordances restricted, per run.
+    pub restricted_explorations: MeanStd,
+    /// Per episode: the moving average of the return, mean and std over seeds.
+    pub curve_mean: Vec<f64>,
+    pub curve_std: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SizeReport {
+    pub size: String,
+    pub methods: Vec<MethodReport>,
+    /// The paper's (classic, affordances) evaluation, where it gives one.
+    pub paper_evaluation: Option<((f64, f64), (f64, f64))>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PaperReport {
+    pub config: ReproduceConfig,
+    pub table_iii: Vec<TableIIIRow>,
+    pub sizes: Vec<SizeReport>,
+}
+
+struct RunDigest {
+    summary: TrainingSummary,
+    smoothed: Vec<f64>,
+    eval_returns: Vec<f64>,
+    eval_success: f64,
+}
+
+fn round4(v: f64) -> f64 {
+    (v * 1e4).round() / 1e4
+}
+
+/// Runs the whole grid on rayon's pool; `on_run_done` is called after each run (from any thread).
+pub fn reproduce(config: &ReproduceConfig, on_run_done: &(dyn Fn() + Sync)) -> PaperReport {
+    let specs = config.specs();
+    let digests = run_all(&specs, |_, result| {
+        let returns: Vec<f64> = result.records.iter().map(|r| r.ret).collect();
+        let digest = RunDigest {
+            summary: TrainingSummary::of(&result.records),
+            smoothed: moving_average(&returns, config.window),
+            eval_returns: result.evaluation.returns(),
+            eval_success: result.evaluation.success_rate(),
+        };
+        on_run_done();
+        digest
+    });
+    let seeds = config.seeds as usize;
+    let mut runs = digests.chunks(seeds);
+    let sizes = config
+        .scenes
+        .iter()
+        .map(|(name, scene)| {
+            let methods = config
+                .methods()
+                .iter()
+                .map(|method| method_report(method, runs.next().expect("one chunk per method")))
+                .collect();
+            let (w, h) = (scene.grid.width(), scene.grid.height());
+            SizeReport {
+                size: name.clone(),
+                methods,
+                paper_evaluation: PAPER_EVALUATION
+                    .iter()
+                    .find(|p| (p.0, p.1) == (w, h))
+                    .map(|p| (p.2, p.3)),
+            }
+        })
+        .collect();
+    PaperReport {
+        config: config.clone(),
+        table_iii: config
+            .scenes
+            .iter()
+            .map(|(name, scene)| TableIIIRow {
+                size: name.clone(),
+                states: scene.grid.state_count(),
+                pairs: scene.grid.pair_count(),
+            })
+            .collect(),
+        sizes,
+    }
+}
+
+fn method_report(method: &Method, runs: &[RunDigest]) -> MethodReport {
+    let per_run = |f: &dyn Fn(&RunDigest) -> f64| MeanStd::of(&runs.iter().map(f).collect::<Vec<_>>());
+    let eval_returns: Vec<f64> = runs.iter().flat_map(|r| r.eval_returns.iter().copied()).collect();
+    let episodes = runs.iter().map(|r| r.smoothed.len()).min().unwrap_or(0);
+    let (curve_mean, curve_std) = (0..episodes)
+        .map(|e| {
+            let at: Vec<f64> = runs.iter().map(|r| r.smoothed[e]).collect();
+            let m = MeanStd::of(&at);
+            (round4(m.mean), round4(m.std))
+        })
+        .unzip();
+    MethodReport {
+        method: method.label(),
+        evaluation: MeanStd::of(&eval_returns),
+        evaluation_success_rate: per_run(&|r| r.eval_success).mean,
+        training_failures: per_run(&|r| r.summary.failures as f64),
+        last_100_return: per_run(&|r| r.summary.mean_return_last_100),
+        training_finals: per_run(&|r| r.summary.finals as f64),
+        restricted_explorations: per_run(&|r| r.summary.restricted_explorations as f64),
+        curve_mean,
+        curve_std,
+    }
+}
+
+impl PaperReport {
+    /// The report as Markdown; figures are linked as `figure_<size>.png`.
+    pub fn to_markdown(&self) -> String {
+        let c = &self.config;
+        let labels: Vec<String> = c.methods().iter().map(Method::label).collect();
+        let mut md = String::new();
+        md += "# Reproduction: Contextual Affordances for Safe Exploration in Robotic Scenarios\n\n";
+        md += &format!(
+            "SARSA with α = {}, γ = {}, ε = {}; {} episodes × at most {} steps per run; {} seeds per \
+             table size and method; affordances from an oracle of accuracy {} (fixed noise). \
+             Evaluation: the greedy policy (ε = 0), {} episodes per seed; the shielded method \
+             keeps its shield when evaluated. Grid backend (the rules, no physics).\n\n",
+            c.sarsa.alpha,
+            c.sarsa.gamma,
+            c.sarsa.epsilon,
+            c.episodes,
+            c.max_steps,
+            c.seeds,
+            c.accuracy,
+            c.eval_episodes
+        );
+        md += "## Table III: state space\n\n";
+        let mut t = Table::new(["Dimensions", "Total states", "Total (state, action) pairs"]);
+        for row in &self.table_iii {
+            t.row([row.size.clone(), thousands(row.states), thousands(row.pairs)]);
+        }
+        md += &t.render();
+
+        md += "\n## Evaluation: greedy return, mean ± std over seeds × episodes\n\n";
+        let mut header = vec!["Dimensions".to_string()];
+        header.extend(labels.iter().cloned());
+        header.extend(["paper: classic".into(), "paper: affordances".into()]);
+        let mut t = Table::new(header);
+        for size in &self.sizes {
+            let mut row = vec![size.size.clone()];
+            row.extend(size.methods.iter().map(|m| m.evaluation.to_string()));
+            match size.paper_evaluation {
+                Some((classic, aff)) => {
+                    row.push(format!("{:.2} ± {:.2}", classic.0, classic.1));
+                    row.push(format!("{:.2} ± {:.2}", aff.0, aff.1));
+                }
+                None => row.extend(["–".to_string(), "–".to_string()]),
+            }
+            t.row(row);
+        }
+        md += &t.render();
+
+        let mut section = |title: &str, cell: &dyn Fn(&MethodReport) -> String| {
+            md += &format!("\n## {title}\n\n");
+            let mut header = vec!["Dimensions".to_string()];
+            header.extend(labels.iter().cloned());
+            let mut t = Table::new(header);
+            for size in &self.sizes {
+                let mut row = vec![size.size.clone()];
+                row.extend(size.methods.iter().map(cell));
+                t.row(row);
+            }
+            md += &t.render();
+        };
+        section("Evaluation: success rate of the greedy policy", &|m| {
+            format!("{:.0}%", 100.0 * m.evaluation_success_rate)
+        });
+        section("Training: failed episodes per run, mean ± std over seeds", &|m| {
+            format!("{:.1} ± {:.1}", m.training_failures.mean, m.training_failures.std)
+        });
+        section("Training: episodes that reached the final state per run", &|m| {
+            format!("{:.1} ± {:.1}", m.training_finals.mean, m.training_finals.std)
+        });
+        section("Training: mean return of the last 100 episodes", &|m| m.last_100_return.to_string());
+        section("Training: exploratory draws restricted by affordances per run", &|m| {
+            format!("{:.0}", m.restricted_explorations.mean)
+        });
+
+        md += &format!(
+            "\n## Figure 2: average collected reward during training\n\nMoving average over {} \
+             episodes, mean over seeds; the band is ± one standard deviation across seeds.\n\n",
+            c.window
+        );
+        for size in &self.sizes {
+            md += &format!("![{0} table](figure_{0}.png)\n\n", size.size);
+        }
+        md
+    }
+
+    /// The Figure-2-style plot of one table size.
+    pub fn figure(&self, size: &SizeReport) -> Figure {
+        let strokes = [Stroke::Solid, Stroke::Dashed, Stroke::Dotted];
+        let curves = size
+            .methods
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                let lower = m.curve_mean.iter().zip(&m.curve_std).map(|(a, s)| a - s).collect();
+                let upper = m.curve_mean.iter().zip(&m.curve_std).map(|(a, s)| a + s).collect();
+                Curve {
+                    band: Some((lower, upper)),
+                    ..Curve::line(m.method.clone(), i, strokes[i % 3], m.curve_mean.clone())
+                }
+            })
+            .collect();
+        Figure {
+            title: format!("{} table: average collected reward during training", size.size),
+            x_label: "episode".into(),
+            y_label: format!("return (moving average, {} episodes)", self.config.window),
+            curves,
+            y_range: Some((-1.6, 1.1)),
+        }
+    }
+}
+
+/// `98304` → `98,304`.
+pub fn thousands(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, ch) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(ch);
+    }
+    out
+}

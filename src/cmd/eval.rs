@@ -1,0 +1,118 @@
+//! `tabletop eval`: the greedy policy of a checkpoint.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::Args;
+use serde::Serialize;
+use tabletop_grid::GridEnv;
+use tabletop_learn::{Checkpoint, MeanStd, Method, evaluate};
+
+use crate::config::RunConfig;
+use crate::scene_file::{self, LoadedScene};
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// A Q-table checkpoint, such as runs/NAME/q.bin. The run's config.toml beside it gives the
+    /// scene and the method.
+    #[arg(long)]
+    policy: PathBuf,
+    /// Scene to play in, instead of the run's.
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// Backend that steps the environment: `grid` (the rules).
+    #[arg(long, default_value = "grid", value_parser = ["grid"])]
+    backend: String,
+    /// Greedy episodes.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
+    episodes: u32,
+    /// Steps after which an episode is truncated (the run's, or 100).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    max_steps: Option<u32>,
+    /// Seed of tie-breaking and random placements.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct EvalReport {
+    policy: String,
+    scene: String,
+    method: String,
+    episodes: u32,
+    returns: MeanStd,
+    success_rate: f64,
+    failure_rate: f64,
+    mean_steps: f64,
+    per_episode: Vec<f64>,
+}
+
+pub fn run(args: EvalArgs) -> Result<()> {
+    let policy = args.policy.display().to_string();
+    let bytes = std::fs::read(&args.policy).with_context(|| format!("policy {policy}: cannot read it"))?;
+    let checkpoint = Checkpoint::from_bytes(&bytes).map_err(|e| anyhow!("policy {policy}: {e}"))?;
+    let config_path = args.policy.with_file_name("config.toml");
+    let config = config_path.exists().then(|| RunConfig::read(&config_path)).transpose()?;
+    let loaded: LoadedScene = match (&args.scene, &config) {
+        (Some(path), _) => scene_file::load(path)?,
+        (None, Some(config)) => config.loaded_scene()?,
+        (None, None) => bail!(
+            "policy {policy}: no config.toml beside it to name its scene: pass --scene"
+        ),
+    };
+    let (grid, scene_grid) = (checkpoint.grid, loaded.scene.grid);
+    if grid != scene_grid {
+        bail!(
+            "policy {policy} is for a {}x{} table, but scene {} is {}: pass a scene of the same size",
+            grid.width(),
+            grid.height(),
+            loaded.source,
+            loaded.size()
+        );
+    }
+    let method = config.as_ref().map_or_else(Method::classic, |c| c.method.clone());
+    let max_steps = args.max_steps.or(config.as_ref().map(|c| c.max_steps)).unwrap_or(100);
+    let mut env = GridEnv::new(loaded.scene, max_steps);
+    // The oracle of the training run, with the same wrong labels.
+    let run_seed = config.as_ref().map_or(0, |c| c.seed);
+    let mut affordances = method.affordances.build_for_run(grid, run_seed);
+    let evaluation = evaluate(
+        &mut env,
+        &checkpoint.q,
+        &mut affordances,
+        method.mode,
+        args.episodes,
+        args.seed,
+    );
+    let steps: Vec<f64> = evaluation.episodes.iter().map(|e| e.steps as f64).collect();
+    let report = EvalReport {
+        policy,
+        scene: loaded.source.clone(),
+        method: method.label(),
+        episodes: args.episodes,
+        returns: evaluation.mean_std(),
+        success_rate: evaluation.success_rate(),
+        failure_rate: evaluation.failure_rate(),
+        mean_steps: MeanStd::of(&steps).mean,
+        per_episode: evaluation.returns(),
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "{} on {} ({}), {} greedy episodes: return {}, success {:.0}%, failed {:.0}%, {:.1} steps on average",
+            report.policy,
+            report.scene,
+            report.method,
+            report.episodes,
+            report.returns,
+            100.0 * report.success_rate,
+            100.0 * report.failure_rate,
+            report.mean_steps
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,150 @@
+//! A training run's resolved configuration, written as `config.toml` beside its outputs, and the
+//! command-line arguments it is built from.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::Args;
+use serde::{Deserialize, Serialize};
+use tabletop_learn::{AffordanceSpec, DEFAULT_DENSE_BUDGET, Method, Mode, OracleNoise, SarsaConfig};
+
+use crate::scene_file::{LoadedScene, SceneFile};
+
+/// Version of the `config.toml` layout.
+pub const CONFIG_FORMAT: u32 = 1;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    pub format: u32,
+    pub backend: String,
+    /// Where the scene was read from; `scene` below is what was read, with defaults filled in.
+    pub scene_path: String,
+    pub seed: u64,
+    pub episodes: u32,
+    pub max_steps: u32,
+    pub eval_episodes: u32,
+    pub dense_budget_bytes: u64,
+    pub method: Method,
+    pub sarsa: SarsaConfig,
+    pub scene: SceneFile,
+}
+
+impl RunConfig {
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a run config serialises")
+    }
+
+    pub fn read(path: &Path) -> Result<RunConfig> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let config: RunConfig =
+            toml::from_str(&text).map_err(|e| anyhow!("{}: {}", path.display(), e.message().trim()))?;
+        if config.format != CONFIG_FORMAT {
+            bail!(
+                "{}: config format {} is not supported: this build reads format {CONFIG_FORMAT}",
+                path.display(),
+                config.format
+            );
+        }
+        Ok(config)
+    }
+
+    pub fn loaded_scene(&self) -> Result<LoadedScene> {
+        crate::scene_file::from_file(&self.scene_path, self.scene.clone())
+    }
+}
+
+fn parse_mode(s: &str) -> Result<Mode, String> {
+    Mode::parse(s)
+}
+
+fn parse_noise(s: &str) -> Result<OracleNoise, String> {
+    OracleNoise::parse(s)
+}
+
+fn parse_source(s: &str) -> Result<String, String> {
+    match s {
+        "none" | "oracle" => Ok(s.to_string()),
+        _ => Err(format!("unknown affordance source `{s}`: expected none or oracle")),
+    }
+}
+
+/// How the agent learns: affordance source and mode.
+#[derive(Args, Clone, Debug)]
+pub struct MethodArgs {
+    /// Affordance source: `none` (classic SARSA) or `oracle` (the true rules, with label noise).
+    #[arg(long, default_value = "none", value_parser = parse_source)]
+    pub affordances: String,
+    /// The oracle's label accuracy, in [0, 1] (the paper's is 0.9).
+    #[arg(long, default_value_t = 0.9)]
+    pub accuracy: f64,
+    /// When the oracle's wrong labels are drawn: `fixed` (once per state and action) or `per-query`.
+    #[arg(long, default_value = "fixed", value_parser = parse_noise)]
+    pub oracle_noise: OracleNoise,
+    /// `explore` (the paper's Algorithm 2: affordances restrict exploration) or `shield` (they
+    /// restrict the greedy choice too).
+    #[arg(long, default_value = "explore", value_parser = parse_mode)]
+    pub mode: Mode,
+}
+
+impl MethodArgs {
+    pub fn method(&self) -> Result<Method> {
+        let affordances = match self.affordances.as_str() {
+            "oracle" => AffordanceSpec::Oracle {
+                accuracy: self.accuracy,
+                noise: self.oracle_noise,
+            },
+            _ => AffordanceSpec::None,
+        };
+        if !(0.0..=1.0).contains(&self.accuracy) {
+            bail!("--accuracy {} is out of range: expected a number in [0, 1]", self.accuracy);
+        }
+        Ok(Method {
+            affordances,
+            mode: self.mode,
+        })
+    }
+}
+
+/// The paper's SARSA hyper-parameters.
+#[derive(Args, Clone, Debug)]
+pub struct SarsaArgs {
+    /// Learning rate α, in (0, 1].
+    #[arg(long, default_value_t = 0.3)]
+    pub alpha: f64,
+    /// Discount γ, in [0, 1].
+    #[arg(long, default_value_t = 0.9)]
+    pub gamma: f64,
+    /// Exploration rate ε, in [0, 1].
+    #[arg(long, default_value_t = 0.1)]
+    pub epsilon: f64,
+}
+
+impl SarsaArgs {
+    pub fn config(&self) -> Result<SarsaConfig> {
+        let config = SarsaConfig {
+            alpha: self.alpha,
+            gamma: self.gamma,
+            epsilon: self.epsilon,
+        };
+        config.validate().map_err(|e| anyhow!("--{e}"))?;
+        Ok(config)
+    }
+}
+
+/// How long a run is and how it is seeded.
+#[derive(Args, Clone, Debug)]
+pub struct RunLengthArgs {
+    /// Training episodes.
+    #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u32).range(1..))]
+    pub episodes: u32,
+    /// Steps after which an episode is truncated.
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(1..))]
+    pub max_steps: u32,
+    /// Seed of every random draw of the run.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Largest dense Q-table in MiB; larger tables are stored sparsely (visited states only).
+    #[arg(long, default_value_t = DEFAULT_DENSE_BUDGET >> 20)]
+    pub q_budget_mib: u64,
+}

@@ -1,0 +1,75 @@
+//! `tabletop`: train, evaluate and benchmark SARSA with contextual affordances on the paper's
+//! table-cleaning task. A thin command line over the workspace's crates.
+
+mod cmd;
+mod config;
+mod output;
+mod progress;
+mod scene_file;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "tabletop", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print the paper's Table III: states and (state, action) pairs per table size.
+    States(cmd::states::StatesArgs),
+    /// Train SARSA on a scene and write the run to a folder.
+    Train(cmd::train::TrainArgs),
+    /// Play a trained policy greedily and report its returns.
+    Eval(cmd::eval::EvalArgs),
+    /// Write the paper's affordance dataset: one row per SARSA step.
+    Dataset(cmd::dataset::DatasetArgs),
+    /// Reproduce the paper: every table size × method × seed, with a report and figures.
+    Reproduce(cmd::reproduce::ReproduceArgs),
+    /// Measure speed: SARSA environment steps per second, single thread.
+    Bench(cmd::bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => {
+            // --help and --version
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            eprintln!("{}", one_line(&e.render().to_string()));
+            return ExitCode::from(2);
+        }
+    };
+    let result = match cli.command {
+        Command::States(args) => cmd::states::run(args),
+        Command::Train(args) => cmd::train::run(args),
+        Command::Eval(args) => cmd::eval::run(args),
+        Command::Dataset(args) => cmd::dataset::run(args),
+        Command::Reproduce(args) => cmd::reproduce::run(args),
+        Command::Bench(args) => cmd::bench::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", one_line(&format!("{e:#}")));
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Folds a message onto one line, dropping clap's usage hints.
+fn one_line(message: &str) -> String {
+    message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}

@@ -1,0 +1,95 @@
+//! Scene files (`scenes/*.toml`): reading, checking, and the paper's built-in scenes.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, anyhow};
+use serde::{Deserialize, Serialize};
+use tabletop_grid::{Placement, PlacementKind, Scene, StartSpec, TableSpec};
+
+/// The whole file. Unknown fields are errors.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+    pub table: TableSpec,
+    #[serde(default)]
+    pub start: StartSpec,
+}
+
+/// A checked scene and where it came from.
+#[derive(Clone, Debug)]
+pub struct LoadedScene {
+    pub source: String,
+    pub file: SceneFile,
+    pub scene: Scene,
+}
+
+impl LoadedScene {
+    /// The file with every default filled in, as a run's config records it.
+    pub fn resolved(&self) -> SceneFile {
+        let mut file = self.file.clone();
+        if let Placement::Fixed { arm, cup, sponge } = self.scene.placement {
+            file.start = StartSpec {
+                placement: PlacementKind::Fixed,
+                arm: Some(arm as u32),
+                cup: Some(cup as u32),
+                sponge: Some(sponge as u32),
+            };
+        }
+        file
+    }
+
+    /// `3x1`.
+    pub fn size(&self) -> String {
+        format!("{}x{}", self.scene.grid.width(), self.scene.grid.height())
+    }
+}
+
+pub fn load(path: &Path) -> Result<LoadedScene> {
+    let source = path.display().to_string();
+    let text = std::fs::read_to_string(path).with_context(|| format!("scene {source}: cannot read it"))?;
+    parse(&source, &text)
+}
+
+pub fn parse(source: &str, text: &str) -> Result<LoadedScene> {
+    let file: SceneFile = toml::from_str(text).map_err(|e| {
+        let line = e
+            .span()
+            .map(|s| format!(" (line {})", text[..s.start].lines().count().max(1)))
+            .unwrap_or_default();
+        anyhow!("scene {source}{line}: {}", e.message().trim())
+    })?;
+    from_file(source, file)
+}
+
+pub fn from_file(source: &str, file: SceneFile) -> Result<LoadedScene> {
+    let scene = Scene::from_spec(&file.table, &file.start).map_err(|e| anyhow!("scene {source}: {e}"))?;
+    Ok(LoadedScene {
+        source: source.to_string(),
+        file,
+        scene,
+    })
+}
+
+/// The paper's seven table sizes, built into the binary from `scenes/`.
+pub const PAPER_SCENES: [(&str, &str); 7] = [
+    ("3x1", include_str!("../scenes/3x1.toml")),
+    ("4x1", include_str!("../scenes/4x1.toml")),
+    ("5x1", include_str!("../scenes/5x1.toml")),
+    ("6x1", include_str!("../scenes/6x1.toml")),
+    ("7x1", include_str!("../scenes/7x1.toml")),
+    ("2x2", include_str!("../scenes/2x2.toml")),
+    ("3x2", include_str!("../scenes/3x2.toml")),
+];
+
+pub fn paper_scene(size: &str) -> Result<LoadedScene> {
+    let (name, text) = PAPER_SCENES
+        .iter()
+        .find(|(name, _)| *name == size)
+        .ok_or_else(|| {
+            let names: Vec<_> = PAPER_SCENES.iter().map(|(n, _)| *n).collect();
+            anyhow!("unknown table size `{size}`: the paper's are {}", names.join(", "))
+        })?;
+    parse(&format!("scenes/{name}.toml (built in)"), text)
+}
