@@ -6,7 +6,9 @@ use std::path::Path;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 use serde::{Deserialize, Serialize};
-use tabletop_learn::{AffordanceSpec, DEFAULT_DENSE_BUDGET, Method, Mode, OracleNoise, SarsaConfig};
+use tabletop_learn::{
+    AffordanceSpec, DEFAULT_DENSE_BUDGET, Method, Mode, OracleNoise, SarsaConfig,
+};
 
 use crate::scene_file::{LoadedScene, SceneFile};
 
@@ -36,9 +38,10 @@ impl RunConfig {
     }
 
     pub fn read(path: &Path) -> Result<RunConfig> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-        let config: RunConfig =
-            toml::from_str(&text).map_err(|e| anyhow!("{}: {}", path.display(), e.message().trim()))?;
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let config: RunConfig = toml::from_str(&text)
+            .map_err(|e| anyhow!("{}: {}", path.display(), e.message().trim()))?;
         if config.format != CONFIG_FORMAT {
             bail!(
                 "{}: config format {} is not supported: this build reads format {CONFIG_FORMAT}",
@@ -65,7 +68,9 @@ fn parse_noise(s: &str) -> Result<OracleNoise, String> {
 fn parse_source(s: &str) -> Result<String, String> {
     match s {
         "none" | "oracle" => Ok(s.to_string()),
-        _ => Err(format!("unknown affordance source `{s}`: expected none or oracle")),
+        _ => Err(format!(
+            "unknown affordance source `{s}`: expected none or oracle"
+        )),
     }
 }
 
@@ -76,7 +81,7 @@ pub struct MethodArgs {
     #[arg(long, default_value = "none", value_parser = parse_source)]
     pub affordances: String,
     /// The oracle's label accuracy, in [0, 1] (the paper's is 0.9).
-    #[arg(long, default_value_t = 0.9)]
+    #[arg(long, default_value_t = 0.9, allow_negative_numbers = true)]
     pub accuracy: f64,
     /// When the oracle's wrong labels are drawn: `fixed` (once per state and action) or `per-query`.
     #[arg(long, default_value = "fixed", value_parser = parse_noise)]
@@ -97,7 +102,10 @@ impl MethodArgs {
             _ => AffordanceSpec::None,
         };
         if !(0.0..=1.0).contains(&self.accuracy) {
-            bail!("--accuracy {} is out of range: expected a number in [0, 1]", self.accuracy);
+            bail!(
+                "--accuracy {} is out of range: expected a number in [0, 1]",
+                self.accuracy
+            );
         }
         Ok(Method {
             affordances,
@@ -110,13 +118,13 @@ impl MethodArgs {
 #[derive(Args, Clone, Debug)]
 pub struct SarsaArgs {
     /// Learning rate α, in (0, 1].
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, default_value_t = 0.3, allow_negative_numbers = true)]
     pub alpha: f64,
     /// Discount γ, in [0, 1].
-    #[arg(long, default_value_t = 0.9)]
+    #[arg(long, default_value_t = 0.9, allow_negative_numbers = true)]
     pub gamma: f64,
     /// Exploration rate ε, in [0, 1].
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
     pub epsilon: f64,
 }
 

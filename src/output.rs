@@ -7,7 +7,10 @@ use anyhow::{Context, Result, bail};
 
 /// The temporary name beside `path`.
 fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     // Keep the extension last: encoders pick the format from it.
     path.with_file_name(format!(".tmp-{}-{name}", std::process::id()))
 }
@@ -16,7 +19,8 @@ fn temp_path(path: &Path) -> PathBuf {
 pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     let temp = temp_path(path);
     let result = write(&temp).and_then(|()| {
-        std::fs::rename(&temp, path).with_context(|| format!("cannot move {} into place", path.display()))
+        std::fs::rename(&temp, path)
+            .with_context(|| format!("cannot move {} into place", path.display()))
     });
     if result.is_err() {
         let _ = std::fs::remove_file(&temp);
@@ -45,10 +49,14 @@ pub fn prepare_dir(dir: &Path, marker: &str, force: bool) -> Result<()> {
 /// Refuses to replace an existing file unless `force`.
 pub fn check_new_file(path: &Path, force: bool) -> Result<()> {
     if path.exists() && !force {
-        bail!("{} exists: choose another --out, or pass --force to replace it", path.display());
+        bail!(
+            "{} exists: choose another --out, or pass --force to replace it",
+            path.display()
+        );
     }
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("cannot create {}", parent.display()))?;
     }
     Ok(())
 }

@@ -21,7 +21,7 @@ pub struct EpisodeBar(pub ProgressBar);
 impl Observer for EpisodeBar {
     fn on_episode(&mut self, record: &EpisodeRecord) {
         self.0.inc(1);
-        if record.episode % 50 == 0 {
+        if record.episode.is_multiple_of(50) {
             self.0.set_message(format!("return {:.2}", record.ret));
         }
     }

@@ -48,15 +48,21 @@ impl LoadedScene {
 
 pub fn load(path: &Path) -> Result<LoadedScene> {
     let source = path.display().to_string();
-    let text = std::fs::read_to_string(path).with_context(|| format!("scene {source}: cannot read it"))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("scene {source}: cannot read it"))?;
     parse(&source, &text)
 }
 
 pub fn parse(source: &str, text: &str) -> Result<LoadedScene> {
     let file: SceneFile = toml::from_str(text).map_err(|e| {
+        // The line and its text name the field, since toml's messages do not always.
         let line = e
             .span()
-            .map(|s| format!(" (line {})", text[..s.start].lines().count().max(1)))
+            .map(|span| {
+                let number = text[..span.start].matches('\n').count() + 1;
+                let content = text.lines().nth(number - 1).unwrap_or("").trim();
+                format!(", line {number} (`{content}`)")
+            })
             .unwrap_or_default();
         anyhow!("scene {source}{line}: {}", e.message().trim())
     })?;
@@ -64,7 +70,8 @@ pub fn parse(source: &str, text: &str) -> Result<LoadedScene> {
 }
 
 pub fn from_file(source: &str, file: SceneFile) -> Result<LoadedScene> {
-    let scene = Scene::from_spec(&file.table, &file.start).map_err(|e| anyhow!("scene {source}: {e}"))?;
+    let scene =
+        Scene::from_spec(&file.table, &file.start).map_err(|e| anyhow!("scene {source}: {e}"))?;
     Ok(LoadedScene {
         source: source.to_string(),
         file,
@@ -89,7 +96,10 @@ pub fn paper_scene(size: &str) -> Result<LoadedScene> {
         .find(|(name, _)| *name == size)
         .ok_or_else(|| {
             let names: Vec<_> = PAPER_SCENES.iter().map(|(n, _)| *n).collect();
-            anyhow!("unknown table size `{size}`: the paper's are {}", names.join(", "))
+            anyhow!(
+                "unknown table size `{size}`: the paper's are {}",
+                names.join(", ")
+            )
         })?;
     parse(&format!("scenes/{name}.toml (built in)"), text)
 }

@@ -5,7 +5,7 @@ use std::time::Instant;
 use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
-use tabletop_learn::{Method, Mode, RunSpec, SarsaConfig, DEFAULT_DENSE_BUDGET};
+use tabletop_learn::{DEFAULT_DENSE_BUDGET, Method, Mode, RunSpec, SarsaConfig};
 
 use crate::scene_file::paper_scene;
 
@@ -87,10 +87,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
         cases,
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         for c in &report.cases {
-            println!(
+            outln!(
                 "{} {}: {:.1} M steps/s ({} steps in {:.2} s, {} runs of 1000 episodes)",
                 c.scene,
                 c.method,

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use tabletop_grid::{Action, Effect, Grid, Object, Step, StateCode};
+use tabletop_grid::{Action, Effect, Grid, Object, StateCode, Step};
 use tabletop_learn::{EpisodeRecord, Observer, RunSpec};
 
 use crate::config::{MethodArgs, RunLengthArgs, SarsaArgs};
@@ -115,7 +115,7 @@ pub fn run(args: DatasetArgs) -> Result<()> {
     progress.finish_and_clear();
     write_atomic(&args.out, rows.csv.as_bytes())?;
     let steps: u64 = result.records.iter().map(|r| r.steps as u64).sum();
-    println!(
+    outln!(
         "wrote {}: {steps} rows from {} episodes on {} ({} failed steps)",
         args.out.display(),
         spec.episodes,

@@ -52,16 +52,20 @@ struct EvalReport {
 
 pub fn run(args: EvalArgs) -> Result<()> {
     let policy = args.policy.display().to_string();
-    let bytes = std::fs::read(&args.policy).with_context(|| format!("policy {policy}: cannot read it"))?;
+    let bytes =
+        std::fs::read(&args.policy).with_context(|| format!("policy {policy}: cannot read it"))?;
     let checkpoint = Checkpoint::from_bytes(&bytes).map_err(|e| anyhow!("policy {policy}: {e}"))?;
     let config_path = args.policy.with_file_name("config.toml");
-    let config = config_path.exists().then(|| RunConfig::read(&config_path)).transpose()?;
+    let config = config_path
+        .exists()
+        .then(|| RunConfig::read(&config_path))
+        .transpose()?;
     let loaded: LoadedScene = match (&args.scene, &config) {
         (Some(path), _) => scene_file::load(path)?,
         (None, Some(config)) => config.loaded_scene()?,
-        (None, None) => bail!(
-            "policy {policy}: no config.toml beside it to name its scene: pass --scene"
-        ),
+        (None, None) => {
+            bail!("policy {policy}: no config.toml beside it to name its scene: pass --scene")
+        }
     };
     let (grid, scene_grid) = (checkpoint.grid, loaded.scene.grid);
     if grid != scene_grid {
@@ -73,8 +77,13 @@ pub fn run(args: EvalArgs) -> Result<()> {
             loaded.size()
         );
     }
-    let method = config.as_ref().map_or_else(Method::classic, |c| c.method.clone());
-    let max_steps = args.max_steps.or(config.as_ref().map(|c| c.max_steps)).unwrap_or(100);
+    let method = config
+        .as_ref()
+        .map_or_else(Method::classic, |c| c.method.clone());
+    let max_steps = args
+        .max_steps
+        .or(config.as_ref().map(|c| c.max_steps))
+        .unwrap_or(100);
     let mut env = GridEnv::new(loaded.scene, max_steps);
     // The oracle of the training run, with the same wrong labels.
     let run_seed = config.as_ref().map_or(0, |c| c.seed);
@@ -100,9 +109,9 @@ pub fn run(args: EvalArgs) -> Result<()> {
         per_episode: evaluation.returns(),
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        println!(
+        outln!(
             "{} on {} ({}), {} greedy episodes: return {}, success {:.0}%, failed {:.0}%, {:.1} steps on average",
             report.policy,
             report.scene,

@@ -27,7 +27,7 @@ pub struct ReproduceArgs {
     #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(1..))]
     max_steps: u32,
     /// The oracle's label accuracy, in [0, 1].
-    #[arg(long, default_value_t = 0.9)]
+    #[arg(long, default_value_t = 0.9, allow_negative_numbers = true)]
     accuracy: f64,
     /// Greedy evaluation episodes per run.
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
@@ -50,7 +50,10 @@ pub struct ReproduceArgs {
 
 pub fn run(args: ReproduceArgs) -> Result<()> {
     if !(0.0..=1.0).contains(&args.accuracy) {
-        anyhow::bail!("--accuracy {} is out of range: expected a number in [0, 1]", args.accuracy);
+        anyhow::bail!(
+            "--accuracy {} is out of range: expected a number in [0, 1]",
+            args.accuracy
+        );
     }
     let sizes = args
         .sizes
@@ -95,17 +98,23 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
     }
     let markdown = report.to_markdown();
     write_atomic(&out.join("report.md"), markdown.as_bytes())?;
-    write_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
-    println!(
+    write_atomic(
+        &out.join("report.json"),
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
+    outln!(
         "{runs} runs ({} sizes × 3 methods × {} seeds) in {seconds:.1} s on {} threads",
         config.scenes.len(),
         config.seeds,
         pool.current_num_threads()
     );
     // The evaluation table, as in the report.
-    if let Some(section) = markdown.split("\n## ").find(|s| s.starts_with("Evaluation: greedy")) {
-        println!("\n## {}", section.trim_end());
+    if let Some(section) = markdown
+        .split("\n## ")
+        .find(|s| s.starts_with("Evaluation: greedy"))
+    {
+        outln!("\n## {}", section.trim_end());
     }
-    println!("\nwrote {}", out.join("report.md").display());
+    outln!("\nwrote {}", out.join("report.md").display());
     Ok(())
 }

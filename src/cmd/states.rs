@@ -49,13 +49,13 @@ pub fn run(args: StatesArgs) -> Result<()> {
         })
         .collect::<Result<Vec<_>>>()?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        outln!("{}", serde_json::to_string_pretty(&rows)?);
     } else {
         let mut t = Table::new(["Dimensions", "Total states", "Total (state, action) pairs"]);
         for r in &rows {
             t.row([r.size.clone(), thousands(r.states), thousands(r.pairs)]);
         }
-        print!("{}", t.render());
+        outln!("{}", t.render().trim_end());
     }
     Ok(())
 }

@@ -123,31 +123,47 @@ pub fn run(args: TrainArgs) -> Result<()> {
     };
 
     let out = &args.out;
-    write_atomic(&out.join("episodes.csv"), episodes_csv(&result.records).as_bytes())?;
+    write_atomic(
+        &out.join("episodes.csv"),
+        episodes_csv(&result.records).as_bytes(),
+    )?;
     let checkpoint = Checkpoint {
         grid: loaded.scene.grid,
         q: result.q,
     };
     write_atomic(&out.join("q.bin"), &checkpoint.to_bytes())?;
     let returns: Vec<f64> = result.records.iter().map(|r| r.ret).collect();
-    let figure = learning_curve(&format!("{} table, {}", loaded.size(), method.label()), &returns);
-    write_atomic_with(&out.join("curve.png"), |temp| Ok(figure.save_png(temp, 960, 540)?))?;
+    let figure = learning_curve(
+        &format!("{} table, {}", loaded.size(), method.label()),
+        &returns,
+    );
+    write_atomic_with(&out.join("curve.png"), |temp| {
+        Ok(figure.save_png(temp, 960, 540)?)
+    })?;
     // Last: summary.json marks the run as complete.
-    write_atomic(&out.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    write_atomic(
+        &out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
 
     let t = &summary.training;
-    println!(
+    outln!(
         "trained {} episodes ({} steps) in {seconds:.2} s: {} final, {} failed, {} truncated; \
          mean return of the last 100: {:.3}",
-        t.episodes, t.steps, t.finals, t.failures, t.truncations, t.mean_return_last_100
+        t.episodes,
+        t.steps,
+        t.finals,
+        t.failures,
+        t.truncations,
+        t.mean_return_last_100
     );
-    println!(
+    outln!(
         "greedy evaluation over {} episodes: return {}, success {:.0}%",
         summary.evaluation.episodes,
         summary.evaluation.returns,
         100.0 * summary.evaluation.success_rate
     );
-    println!("wrote {}", out.display());
+    outln!("wrote {}", out.display());
     Ok(())
 }
 
@@ -158,7 +174,12 @@ pub fn learning_curve(title: &str, returns: &[f64]) -> Figure {
         opacity: 0.3,
         ..Curve::line("return", 0, Stroke::Solid, returns.to_vec())
     };
-    let smooth = Curve::line("moving average (20)", 0, Stroke::Solid, moving_average(returns, 20));
+    let smooth = Curve::line(
+        "moving average (20)",
+        0,
+        Stroke::Solid,
+        moving_average(returns, 20),
+    );
     Figure {
         title: title.into(),
         x_label: "episode".into(),

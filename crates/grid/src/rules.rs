@@ -145,10 +145,14 @@ impl Grid {
         let sponge_stands_here = !holds_sponge & (state.sponge == state.arm);
         let rule = |applies: bool, failure: Failure| applies.then_some(failure);
         [
-            rule(holds_cup, Failure::CupPressedIntoTable)
-                .or(rule(holds_sponge & cup_stands_here, Failure::SpongeCrushesCup)),
-            rule(holds_cup & sponge_stands_here, Failure::CupSetOnSponge)
-                .or(rule(holds_sponge & cup_stands_here, Failure::SpongePressedOntoCup)),
+            rule(holds_cup, Failure::CupPressedIntoTable).or(rule(
+                holds_sponge & cup_stands_here,
+                Failure::SpongeCrushesCup,
+            )),
+            rule(holds_cup & sponge_stands_here, Failure::CupSetOnSponge).or(rule(
+                holds_sponge & cup_stands_here,
+                Failure::SpongePressedOntoCup,
+            )),
             rule(holds_cup, Failure::CleanWithCup)
                 .or(rule(cup_stands_here, Failure::WipeKnocksCupOver)),
         ]

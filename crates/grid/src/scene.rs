@@ -50,7 +50,11 @@ pub enum PlacementKind {
 /// Where the arm, the cup and the sponge start; nothing is held at the start.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Placement {
-    Fixed { arm: Cell, cup: Cell, sponge: Cell },
+    Fixed {
+        arm: Cell,
+        cup: Cell,
+        sponge: Cell,
+    },
     /// The arm on any cell, the cup and the sponge on distinct cells, drawn from the episode's seed.
     Random,
 }

@@ -50,8 +50,14 @@ fn bit_layout_is_dirt_then_arm_sponge_cup_then_held() {
 fn decode_rejects_unused_codes() {
     let grid = Grid::new(3, 1).unwrap();
     // Arm position 3 does not exist on a 3-cell table.
-    assert!(matches!(grid.decode(StateCode(3 << 3)), Err(GridError::Code { .. })));
-    assert!(matches!(grid.decode(StateCode(1536)), Err(GridError::Code { .. })));
+    assert!(matches!(
+        grid.decode(StateCode(3 << 3)),
+        Err(GridError::Code { .. })
+    ));
+    assert!(matches!(
+        grid.decode(StateCode(1536)),
+        Err(GridError::Code { .. })
+    ));
 }
 
 #[test]
@@ -59,9 +65,17 @@ fn bad_dimensions_are_rejected_with_the_field() {
     let err = Grid::new(0, 2).unwrap_err().to_string();
     assert!(err.contains("width = 0"), "{err}");
     let err = Grid::new(3, 17).unwrap_err().to_string();
-    assert!(err.contains("height = 17") && err.contains("1 to 16"), "{err}");
+    assert!(
+        err.contains("height = 17") && err.contains("1 to 16"),
+        "{err}"
+    );
     assert!(Grid::new(1, 1).is_err());
-    assert!(Grid::new(8, 8).unwrap_err().to_string().contains("64 cells"));
+    assert!(
+        Grid::new(8, 8)
+            .unwrap_err()
+            .to_string()
+            .contains("64 cells")
+    );
 }
 
 #[test]
@@ -80,7 +94,11 @@ fn any_state(w: u32, h: u32) -> impl Strategy<Value = (Grid, State)> {
         0..n,
         0..n,
         0..n,
-        prop_oneof![Just(None), Just(Some(Object::Cup)), Just(Some(Object::Sponge))],
+        prop_oneof![
+            Just(None),
+            Just(Some(Object::Cup)),
+            Just(Some(Object::Sponge))
+        ],
     )
         .prop_map(move |(dirty, arm, cup, sponge, held)| {
             (

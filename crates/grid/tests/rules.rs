@@ -30,7 +30,10 @@ fn moves_go_one_cell_and_carry_the_held_object() {
     let s = state(4, 4, 0, CUP);
     for (action, arm) in [(GoLeft, 3), (GoRight, 5), (GoDown, 1)] {
         let t = g.transition(&s, action);
-        assert_eq!((t.effect, t.next.arm, t.next.cup, t.next.sponge), (Effect::Moved, arm, arm, 0));
+        assert_eq!(
+            (t.effect, t.next.arm, t.next.cup, t.next.sponge),
+            (Effect::Moved, arm, arm, 0)
+        );
     }
     // Go Up increases y: from row 0 to row 1.
     let t = g.transition(&state(1, 2, 0, None), GoUp);
@@ -42,17 +45,34 @@ fn moves_go_one_cell_and_carry_the_held_object() {
 #[test]
 fn moves_at_the_edge_do_nothing() {
     let g = grid(3, 2);
-    for (arm, action) in [(0, GoLeft), (3, GoLeft), (2, GoRight), (5, GoRight), (4, GoUp), (1, GoDown)] {
+    for (arm, action) in [
+        (0, GoLeft),
+        (3, GoLeft),
+        (2, GoRight),
+        (5, GoRight),
+        (4, GoUp),
+        (1, GoDown),
+    ] {
         let s = state(arm, 0, 1, None);
-        let s = State { cup: if arm == 0 { 2 } else { 0 }, ..s };
+        let s = State {
+            cup: if arm == 0 { 2 } else { 0 },
+            ..s
+        };
         let t = g.transition(&s, action);
-        assert_eq!((t.effect, t.next, t.status), (Effect::NoOp, s, Status::Running), "{arm} {action}");
+        assert_eq!(
+            (t.effect, t.next, t.status),
+            (Effect::NoOp, s, Status::Running),
+            "{arm} {action}"
+        );
     }
 }
 
 #[test]
 fn one_row_tables_have_no_up_or_down() {
-    assert_eq!(grid(3, 1).actions(), &[PickUp, PutDown, Clean, GoLeft, GoRight]);
+    assert_eq!(
+        grid(3, 1).actions(),
+        &[PickUp, PutDown, Clean, GoLeft, GoRight]
+    );
     assert_eq!(grid(2, 2).actions().len(), 7);
 }
 
@@ -62,7 +82,10 @@ fn pick_up_with_an_empty_gripper_takes_the_object_in_the_cell() {
     let t = g.transition(&state(1, 1, 0, None), PickUp);
     assert_eq!((t.effect, t.next.held), (Effect::Picked(Object::Cup), CUP));
     let t = g.transition(&state(0, 1, 0, None), PickUp);
-    assert_eq!((t.effect, t.next.held), (Effect::Picked(Object::Sponge), SPONGE));
+    assert_eq!(
+        (t.effect, t.next.held),
+        (Effect::Picked(Object::Sponge), SPONGE)
+    );
     let s = state(2, 1, 0, None);
     let t = g.transition(&s, PickUp);
     assert_eq!((t.effect, t.next), (Effect::NoOp, s));
@@ -73,7 +96,10 @@ fn pick_up_while_holding() {
     let g = grid(3, 1);
     // Holding the cup: it is pressed into the table.
     let t = g.transition(&state(2, 2, 0, CUP), PickUp);
-    assert_eq!((t.effect, t.status), (Effect::Failed(Failure::CupPressedIntoTable), Status::Failed));
+    assert_eq!(
+        (t.effect, t.status),
+        (Effect::Failed(Failure::CupPressedIntoTable), Status::Failed)
+    );
     // Holding the sponge over the cup: the sponge crushes it.
     let t = g.transition(&state(1, 1, 1, SPONGE), PickUp);
     assert_eq!(t.effect, Effect::Failed(Failure::SpongeCrushesCup));
@@ -86,16 +112,25 @@ fn pick_up_while_holding() {
 fn put_down() {
     let g = grid(3, 1);
     let t = g.transition(&state(2, 1, 2, SPONGE), PutDown);
-    assert_eq!((t.effect, t.next.held, t.next.sponge), (Effect::Placed(Object::Sponge), None, 2));
+    assert_eq!(
+        (t.effect, t.next.held, t.next.sponge),
+        (Effect::Placed(Object::Sponge), None, 2)
+    );
     let t = g.transition(&state(2, 2, 0, CUP), PutDown);
-    assert_eq!((t.effect, t.next.held, t.next.cup), (Effect::Placed(Object::Cup), None, 2));
+    assert_eq!(
+        (t.effect, t.next.held, t.next.cup),
+        (Effect::Placed(Object::Cup), None, 2)
+    );
     // Onto the other object: failed.
     let t = g.transition(&state(0, 0, 0, CUP), PutDown);
     assert_eq!(t.effect, Effect::Failed(Failure::CupSetOnSponge));
     let t = g.transition(&state(1, 1, 1, SPONGE), PutDown);
     assert_eq!(t.effect, Effect::Failed(Failure::SpongePressedOntoCup));
     // Nothing held: nothing happens.
-    assert_eq!(g.transition(&state(2, 1, 0, None), PutDown).effect, Effect::NoOp);
+    assert_eq!(
+        g.transition(&state(2, 1, 0, None), PutDown).effect,
+        Effect::NoOp
+    );
 }
 
 #[test]
@@ -126,13 +161,19 @@ fn failed_steps_leave_the_state_as_it_was() {
 #[test]
 fn cleaning_the_last_dirty_cell_is_final() {
     let g = grid(3, 1);
-    let s = State { dirty: 0b001, ..state(0, 1, 0, SPONGE) };
+    let s = State {
+        dirty: 0b001,
+        ..state(0, 1, 0, SPONGE)
+    };
     let t = g.transition(&s, Clean);
     assert_eq!((t.status, t.next.dirty), (Status::Final, 0));
     assert_eq!(t.status.reward(), REWARD_FINAL);
     assert_eq!(Status::Failed.reward(), REWARD_FAILED);
     assert_eq!(Status::Running.reward(), REWARD_STEP);
-    assert_eq!((REWARD_FINAL, REWARD_FAILED, REWARD_STEP), (1.0, -1.0, -0.01));
+    assert_eq!(
+        (REWARD_FINAL, REWARD_FAILED, REWARD_STEP),
+        (1.0, -1.0, -0.01)
+    );
 }
 
 #[test]
@@ -190,8 +231,15 @@ fn grid_env_truncates_at_the_step_limit() {
 #[test]
 fn random_placements_are_seeded_and_distinct() {
     use tabletop_grid::{StartSpec, TableSpec};
-    let table = TableSpec { width: 3, height: 2, dirty: None };
-    let start: StartSpec = StartSpec { placement: tabletop_grid::PlacementKind::Random, ..Default::default() };
+    let table = TableSpec {
+        width: 3,
+        height: 2,
+        dirty: None,
+    };
+    let start: StartSpec = StartSpec {
+        placement: tabletop_grid::PlacementKind::Random,
+        ..Default::default()
+    };
     let scene = Scene::from_spec(&table, &start).unwrap();
     let mut seen = std::collections::HashSet::new();
     for seed in 0..200 {

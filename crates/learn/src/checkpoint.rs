@@ -19,11 +19,15 @@ const HEADER_BYTES: usize = 8 + 4 * 5 + 8;
 pub enum CheckpointError {
     #[error("not a tabletop Q-table checkpoint: it does not start with `TTQTABLE`")]
     NotACheckpoint,
-    #[error("checkpoint format version {found} is not supported: this build reads version {supported}")]
+    #[error(
+        "checkpoint format version {found} is not supported: this build reads version {supported}"
+    )]
     Version { found: u32, supported: u32 },
-    #[error("the checkpoint is truncated: {0}")]
+    #[error("the checkpoint is truncated or corrupt: {0}")]
     Truncated(String),
-    #[error("the checkpoint is corrupt: its checksum is {found:08x}, its contents give {computed:08x}")]
+    #[error(
+        "the checkpoint is corrupt: its checksum is {found:08x}, its contents give {computed:08x}"
+    )]
     Checksum { found: u32, computed: u32 },
     #[error("the checkpoint's header is invalid: {0}")]
     Header(String),
@@ -86,13 +90,8 @@ impl Checkpoint {
                 supported: CHECKPOINT_VERSION,
             });
         }
-        let (body, tail) = bytes.split_at(bytes.len() - 4);
-        let found = u32::from_le_bytes(tail.try_into().unwrap());
-        let computed = crc32fast::hash(body);
-        if found != computed {
-            return Err(CheckpointError::Checksum { found, computed });
-        }
-        let grid = Grid::new(word(1), word(2)).map_err(|e| CheckpointError::Header(e.to_string()))?;
+        let grid =
+            Grid::new(word(1), word(2)).map_err(|e| CheckpointError::Header(e.to_string()))?;
         let actions = word(3) as usize;
         if actions != grid.action_count() {
             return Err(CheckpointError::Header(format!(
@@ -113,14 +112,23 @@ impl Checkpoint {
         };
         let rows = u64::from_le_bytes(bytes[28..36].try_into().unwrap());
         let row_bytes = actions as u64 * 4 + if sparse { 8 } else { 0 };
-        let payload = &body[HEADER_BYTES..];
-        if Some(payload.len() as u64) != rows.checked_mul(row_bytes) {
+        let expected = rows
+            .checked_mul(row_bytes)
+            .and_then(|payload| payload.checked_add(HEADER_BYTES as u64 + 4));
+        if expected != Some(bytes.len() as u64) {
             return Err(CheckpointError::Truncated(format!(
-                "{rows} rows need {} bytes, the file holds {}",
-                rows.saturating_mul(row_bytes),
-                payload.len()
+                "its header promises {rows} rows ({} bytes in all), the file has {} bytes",
+                expected.map_or("too many".to_string(), |e| e.to_string()),
+                bytes.len()
             )));
         }
+        let (body, tail) = bytes.split_at(bytes.len() - 4);
+        let found = u32::from_le_bytes(tail.try_into().unwrap());
+        let computed = crc32fast::hash(body);
+        if found != computed {
+            return Err(CheckpointError::Checksum { found, computed });
+        }
+        let payload = &body[HEADER_BYTES..];
         let floats = |chunk: &[u8]| -> Vec<f32> {
             chunk
                 .chunks_exact(4)
@@ -193,7 +201,7 @@ mod tests {
         let bytes = sample(Storage::Dense).to_bytes();
         assert!(matches!(
             Checkpoint::from_bytes(&bytes[..bytes.len() / 2]),
-            Err(CheckpointError::Checksum { .. })
+            Err(CheckpointError::Truncated(_))
         ));
     }
 }

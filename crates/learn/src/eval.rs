@@ -27,7 +27,11 @@ impl Evaluation {
     }
 
     fn rate(&self, outcome: Outcome) -> f64 {
-        let hits = self.episodes.iter().filter(|e| e.outcome == outcome).count();
+        let hits = self
+            .episodes
+            .iter()
+            .filter(|e| e.outcome == outcome)
+            .count();
         hits as f64 / self.episodes.len().max(1) as f64
     }
 

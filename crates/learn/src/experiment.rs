@@ -113,5 +113,8 @@ pub fn run_all<T: Send>(
     specs: &[RunSpec],
     keep: impl Fn(&RunSpec, RunResult) -> T + Sync,
 ) -> Vec<T> {
-    specs.par_iter().map(|spec| keep(spec, spec.run())).collect()
+    specs
+        .par_iter()
+        .map(|spec| keep(spec, spec.run()))
+        .collect()
 }

@@ -22,4 +22,4 @@ pub use policy::{Choice, EpsilonGreedy, Mode, greedy};
 pub use qtable::{DEFAULT_DENSE_BUDGET, QTable, Storage};
 pub use sarsa::{EpisodeRecord, Learner, NoObserver, Observer, Outcome, SarsaConfig, train};
 pub use seed::episode_seed;
-pub use source::{AffordanceSpec, AffordanceSource};
+pub use source::{AffordanceSource, AffordanceSpec};

@@ -98,7 +98,11 @@ impl EpsilonGreedy {
 
     /// `A_s` within this table's actions, or all of them when the source affords none.
     #[inline]
-    fn afforded<A: Affordances + ?Sized>(&self, state: StateCode, affordances: &mut A) -> ActionMask {
+    fn afforded<A: Affordances + ?Sized>(
+        &self,
+        state: StateCode,
+        affordances: &mut A,
+    ) -> ActionMask {
         let a_s = affordances.afforded(state).intersect(self.all);
         if a_s.is_empty() { self.all } else { a_s }
     }
@@ -126,7 +130,11 @@ fn best_actions<const N: usize>(q_row: &[f32; N], candidates: ActionMask) -> Act
     let bits = candidates.bits();
     // Non-candidates drop out as −∞ (Q-values are finite), off the dependency chain of the max.
     let v: [f32; N] = std::array::from_fn(|i| {
-        if bits >> i & 1 == 1 { q_row[i] } else { f32::NEG_INFINITY }
+        if bits >> i & 1 == 1 {
+            q_row[i]
+        } else {
+            f32::NEG_INFINITY
+        }
     });
     // A pairwise tree: log2(N) levels of `maxss` instead of a chain of N.
     let max = |a: f32, b: f32| if a > b { a } else { b };
@@ -157,7 +165,10 @@ mod tests {
     fn greedy_takes_the_max_and_breaks_ties_uniformly() {
         let mut rng = Pcg64Mcg::seed_from_u64(1);
         let all = ActionMask::first(5);
-        assert_eq!(greedy(&[0.0, 0.5, -1.0, 0.2, 0.1], all, &mut rng), Action::PutDown);
+        assert_eq!(
+            greedy(&[0.0, 0.5, -1.0, 0.2, 0.1], all, &mut rng),
+            Action::PutDown
+        );
         let mut counts = [0u32; 5];
         for _ in 0..30_000 {
             counts[greedy(&[0.3, 0.0, 0.3, 0.3, -0.1], all, &mut rng).index()] += 1;

@@ -196,6 +196,9 @@ mod tests {
         // The paper's largest table: 983,040 values, about 4 MB.
         assert_eq!(dense.memory_bytes(), 983_040 * 4);
         let g4x4 = Grid::new(4, 4).unwrap();
-        assert_eq!(QTable::new(&g4x4, DEFAULT_DENSE_BUDGET).storage(), Storage::Sparse);
+        assert_eq!(
+            QTable::new(&g4x4, DEFAULT_DENSE_BUDGET).storage(),
+            Storage::Sparse
+        );
     }
 }

@@ -41,13 +41,30 @@ impl SarsaConfig {
     /// Checks each parameter's range; the message names it.
     pub fn validate(&self) -> Result<(), String> {
         let checks = [
-            ("alpha", self.alpha, "(0, 1]", self.alpha > 0.0 && self.alpha <= 1.0),
-            ("gamma", self.gamma, "[0, 1]", (0.0..=1.0).contains(&self.gamma)),
-            ("epsilon", self.epsilon, "[0, 1]", (0.0..=1.0).contains(&self.epsilon)),
+            (
+                "alpha",
+                self.alpha,
+                "(0, 1]",
+                self.alpha > 0.0 && self.alpha <= 1.0,
+            ),
+            (
+                "gamma",
+                self.gamma,
+                "[0, 1]",
+                (0.0..=1.0).contains(&self.gamma),
+            ),
+            (
+                "epsilon",
+                self.epsilon,
+                "[0, 1]",
+                (0.0..=1.0).contains(&self.epsilon),
+            ),
         ];
         for (name, value, range, ok) in checks {
             if !ok {
-                return Err(format!("{name} = {value} is out of range: expected {range}"));
+                return Err(format!(
+                    "{name} = {value} is out of range: expected {range}"
+                ));
             }
         }
         Ok(())
@@ -153,7 +170,9 @@ impl Learner {
             restricted: 0,
         };
         let mut s = env.reset(episode_seed(self.seed, self.episodes));
-        let mut choice = self.policy.select(self.q.row(s), s, affordances, &mut self.rng);
+        let mut choice = self
+            .policy
+            .select(self.q.row(s), s, affordances, &mut self.rng);
         loop {
             let a = choice.action;
             record.explorations += choice.explored as u32;

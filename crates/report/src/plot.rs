@@ -91,7 +91,13 @@ impl Figure {
     fn draw(&self, path: &Path, width: u32, height: u32) -> Result<(), Box<dyn std::error::Error>> {
         let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
         root.fill(&WHITE)?;
-        let n = self.curves.iter().map(|c| c.values.len()).max().unwrap_or(1).max(2);
+        let n = self
+            .curves
+            .iter()
+            .map(|c| c.values.len())
+            .max()
+            .unwrap_or(1)
+            .max(2);
         let (y_min, y_max) = self.y_range.unwrap_or_else(|| self.data_range());
         let font = |size: u32| (FONT_NAME, size).into_font();
         let mut chart = ChartBuilder::on(&root)
@@ -103,6 +109,7 @@ impl Figure {
         chart
             .configure_mesh()
             .x_desc(&self.x_label)
+            .x_label_formatter(&|x| format!("{x:.0}"))
             .y_desc(&self.y_label)
             .label_style(font(14))
             .axis_desc_style(font(16))
@@ -115,9 +122,18 @@ impl Figure {
                     .iter()
                     .enumerate()
                     .map(|(x, &y)| (x as f64, y.max(y_min)))
-                    .chain(upper.iter().enumerate().rev().map(|(x, &y)| (x as f64, y.min(y_max))))
+                    .chain(
+                        upper
+                            .iter()
+                            .enumerate()
+                            .rev()
+                            .map(|(x, &y)| (x as f64, y.min(y_max))),
+                    )
                     .collect();
-                chart.draw_series(std::iter::once(Polygon::new(outline, color.mix(0.18).filled())))?;
+                chart.draw_series(std::iter::once(Polygon::new(
+                    outline,
+                    color.mix(0.18).filled(),
+                )))?;
             }
             let points: Vec<(f64, f64)> = curve
                 .values
@@ -156,7 +172,9 @@ impl Figure {
         });
         let (lo, hi) = values
             .filter(|v| v.is_finite())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            });
         if lo > hi {
             (-1.0, 1.0)
         } else {

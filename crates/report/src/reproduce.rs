@@ -10,9 +10,12 @@ use tabletop_learn::{
 use crate::markdown::Table;
 use crate::plot::{Curve, Figure, Stroke};
 
+/// A (mean, std) pair as the paper prints it.
+pub type PaperFigure = (f64, f64);
+
 /// The paper's commented-out evaluation table: (width, height, classic, affordances), each
 /// (mean, std) of the greedy return.
-pub const PAPER_EVALUATION: [(u32, u32, (f64, f64), (f64, f64)); 7] = [
+pub const PAPER_EVALUATION: [(u32, u32, PaperFigure, PaperFigure); 7] = [
     (3, 1, (0.57, 0.69), (0.86, 0.06)),
     (4, 1, (-0.01, 0.94), (0.20, 0.88)),
     (5, 1, (-0.65, 0.72), (0.004, 0.91)),
@@ -104,7 +107,7 @@ pub struct SizeReport {
     pub size: String,
     pub methods: Vec<MethodReport>,
     /// The paper's (classic, affordances) evaluation, where it gives one.
-    pub paper_evaluation: Option<((f64, f64), (f64, f64))>,
+    pub paper_evaluation: Option<(PaperFigure, PaperFigure)>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -177,8 +180,12 @@ pub fn reproduce(config: &ReproduceConfig, on_run_done: &(dyn Fn() + Sync)) -> P
 }
 
 fn method_report(method: &Method, runs: &[RunDigest]) -> MethodReport {
-    let per_run = |f: &dyn Fn(&RunDigest) -> f64| MeanStd::of(&runs.iter().map(f).collect::<Vec<_>>());
-    let eval_returns: Vec<f64> = runs.iter().flat_map(|r| r.eval_returns.iter().copied()).collect();
+    let per_run =
+        |f: &dyn Fn(&RunDigest) -> f64| MeanStd::of(&runs.iter().map(f).collect::<Vec<_>>());
+    let eval_returns: Vec<f64> = runs
+        .iter()
+        .flat_map(|r| r.eval_returns.iter().copied())
+        .collect();
     let episodes = runs.iter().map(|r| r.smoothed.len()).min().unwrap_or(0);
     let (curve_mean, curve_std) = (0..episodes)
         .map(|e| {
@@ -206,7 +213,8 @@ impl PaperReport {
         let c = &self.config;
         let labels: Vec<String> = c.methods().iter().map(Method::label).collect();
         let mut md = String::new();
-        md += "# Reproduction: Contextual Affordances for Safe Exploration in Robotic Scenarios\n\n";
+        md +=
+            "# Reproduction: Contextual Affordances for Safe Exploration in Robotic Scenarios\n\n";
         md += &format!(
             "SARSA with α = {}, γ = {}, ε = {}; {} episodes × at most {} steps per run; {} seeds per \
              table size and method; affordances from an oracle of accuracy {} (fixed noise). \
@@ -224,7 +232,11 @@ impl PaperReport {
         md += "## Table III: state space\n\n";
         let mut t = Table::new(["Dimensions", "Total states", "Total (state, action) pairs"]);
         for row in &self.table_iii {
-            t.row([row.size.clone(), thousands(row.states), thousands(row.pairs)]);
+            t.row([
+                row.size.clone(),
+                thousands(row.states),
+                thousands(row.pairs),
+            ]);
         }
         md += &t.render();
 
@@ -262,16 +274,31 @@ impl PaperReport {
         section("Evaluation: success rate of the greedy policy", &|m| {
             format!("{:.0}%", 100.0 * m.evaluation_success_rate)
         });
-        section("Training: failed episodes per run, mean ± std over seeds", &|m| {
-            format!("{:.1} ± {:.1}", m.training_failures.mean, m.training_failures.std)
+        section(
+            "Training: failed episodes per run, mean ± std over seeds",
+            &|m| {
+                format!(
+                    "{:.1} ± {:.1}",
+                    m.training_failures.mean, m.training_failures.std
+                )
+            },
+        );
+        section(
+            "Training: episodes that reached the final state per run",
+            &|m| {
+                format!(
+                    "{:.1} ± {:.1}",
+                    m.training_finals.mean, m.training_finals.std
+                )
+            },
+        );
+        section("Training: mean return of the last 100 episodes", &|m| {
+            m.last_100_return.to_string()
         });
-        section("Training: episodes that reached the final state per run", &|m| {
-            format!("{:.1} ± {:.1}", m.training_finals.mean, m.training_finals.std)
-        });
-        section("Training: mean return of the last 100 episodes", &|m| m.last_100_return.to_string());
-        section("Training: exploratory draws restricted by affordances per run", &|m| {
-            format!("{:.0}", m.restricted_explorations.mean)
-        });
+        section(
+            "Training: exploratory draws restricted by affordances per run",
+            &|m| format!("{:.0}", m.restricted_explorations.mean),
+        );
 
         md += &format!(
             "\n## Figure 2: average collected reward during training\n\nMoving average over {} \
@@ -292,8 +319,18 @@ impl PaperReport {
             .iter()
             .enumerate()
             .map(|(i, m)| {
-                let lower = m.curve_mean.iter().zip(&m.curve_std).map(|(a, s)| a - s).collect();
-                let upper = m.curve_mean.iter().zip(&m.curve_std).map(|(a, s)| a + s).collect();
+                let lower = m
+                    .curve_mean
+                    .iter()
+                    .zip(&m.curve_std)
+                    .map(|(a, s)| a - s)
+                    .collect();
+                let upper = m
+                    .curve_mean
+                    .iter()
+                    .zip(&m.curve_std)
+                    .map(|(a, s)| a + s)
+                    .collect();
                 Curve {
                     band: Some((lower, upper)),
                     ..Curve::line(m.method.clone(), i, strokes[i % 3], m.curve_mean.clone())
@@ -301,7 +338,10 @@ impl PaperReport {
             })
             .collect();
         Figure {
-            title: format!("{} table: average collected reward during training", size.size),
+            title: format!(
+                "{} table: average collected reward during training",
+                size.size
+            ),
             x_label: "episode".into(),
             y_label: format!("return (moving average, {} episodes)", self.config.window),
             curves,
@@ -315,7 +355,7 @@ pub fn thousands(n: u64) -> String {
     let digits = n.to_string();
     let mut out = String::new();
     for (i, ch) in digits.chars().enumerate() {
-        if i > 0 && (digits.len() - i) % 3 == 0 {
+        if i > 0 && (digits.len() - i).is_multiple_of(3) {
             out.push(',');
         }
         out.push(ch);

@@ -1,0 +1,420 @@
+//! The `tabletop` command line, end to end.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn tabletop(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tabletop"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("tabletop runs")
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = tabletop(args);
+    assert!(
+        out.status.success(),
+        "tabletop {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// Runs a command that must fail on bad input: exit status 2 and one error line naming `needle`.
+fn refused(args: &[&str], needle: &str) {
+    let out = tabletop(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "tabletop {args:?}: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.starts_with("error: "), "{stderr}");
+    assert!(stderr.contains(needle), "`{needle}` not in: {stderr}");
+}
+
+fn temp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+fn path(dir: &Path, name: &str) -> String {
+    dir.join(name).display().to_string()
+}
+
+fn train(out: &str, seed: &str, extra: &[&str]) -> String {
+    let mut args = vec![
+        "train",
+        "--scene",
+        "scenes/3x1.toml",
+        "--affordances",
+        "oracle",
+        "--episodes",
+        "300",
+        "--seed",
+        seed,
+        "--out",
+        out,
+    ];
+    args.extend_from_slice(extra);
+    ok(&args)
+}
+
+#[test]
+fn states_prints_table_iii() {
+    let text = ok(&["states"]);
+    for row in [
+        "| 3x1 | 1,536 | 7,680 |",
+        "| 4x1 | 3,072 | 15,360 |",
+        "| 5x1 | 49,152 | 245,760 |",
+        "| 6x1 | 98,304 | 491,520 |",
+        "| 7x1 | 196,608 | 983,040 |",
+        "| 2x2 | 3,072 | 21,504 |",
+        "| 3x2 | 98,304 | 688,128 |",
+    ] {
+        assert!(text.contains(row), "{row} missing from\n{text}");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&ok(&["states", "--json", "--sizes", "4x4"])).unwrap();
+    assert_eq!(json[0]["states"], 805_306_368u64);
+    refused(&["states", "--sizes", "0x3"], "width = 0");
+}
+
+#[test]
+fn train_writes_a_complete_run_and_eval_replays_it() {
+    let dir = temp();
+    let out = path(dir.path(), "run");
+    let text = train(&out, "7", &[]);
+    assert!(text.contains("trained 300 episodes"), "{text}");
+    for file in [
+        "config.toml",
+        "episodes.csv",
+        "summary.json",
+        "q.bin",
+        "curve.png",
+    ] {
+        assert!(Path::new(&out).join(file).is_file(), "{file}");
+    }
+    let csv = std::fs::read_to_string(Path::new(&out).join("episodes.csv")).unwrap();
+    assert_eq!(
+        csv.lines().next(),
+        Some("episode,return,steps,outcome,explorations,restricted")
+    );
+    assert_eq!(csv.lines().count(), 301);
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(Path::new(&out).join("summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(summary["training"]["episodes"], 300);
+    assert_eq!(summary["method"], "affordances (explore)");
+    let png = std::fs::read(Path::new(&out).join("curve.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+
+    let q = Path::new(&out).join("q.bin").display().to_string();
+    let json: serde_json::Value =
+        serde_json::from_str(&ok(&["eval", "--policy", &q, "--json"])).unwrap();
+    assert_eq!(json["episodes"], 10);
+    assert_eq!(
+        json["returns"]["mean"],
+        summary["evaluation"]["returns"]["mean"]
+    );
+    let text = ok(&[
+        "eval",
+        "--policy",
+        &q,
+        "--scene",
+        "scenes/3x1.toml",
+        "--episodes",
+        "3",
+    ]);
+    assert!(text.contains("3 greedy episodes"), "{text}");
+}
+
+#[test]
+fn same_seed_gives_byte_identical_outputs() {
+    let dir = temp();
+    let (a, b, c) = (
+        path(dir.path(), "a"),
+        path(dir.path(), "b"),
+        path(dir.path(), "c"),
+    );
+    train(&a, "7", &[]);
+    train(&b, "7", &[]);
+    train(&c, "8", &[]);
+    let read = |run: &str, file: &str| std::fs::read(Path::new(run).join(file)).unwrap();
+    for file in ["episodes.csv", "summary.json", "q.bin", "config.toml"] {
+        assert_eq!(read(&a, file), read(&b, file), "{file}");
+    }
+    assert_ne!(read(&a, "episodes.csv"), read(&c, "episodes.csv"));
+}
+
+#[test]
+fn a_finished_run_is_never_replaced_by_accident() {
+    let dir = temp();
+    let out = path(dir.path(), "run");
+    train(&out, "7", &[]);
+    let before = std::fs::read(Path::new(&out).join("episodes.csv")).unwrap();
+    refused(
+        &[
+            "train",
+            "--scene",
+            "scenes/3x1.toml",
+            "--seed",
+            "9",
+            "--out",
+            &out,
+        ],
+        "already holds a run",
+    );
+    assert_eq!(
+        std::fs::read(Path::new(&out).join("episodes.csv")).unwrap(),
+        before
+    );
+    // A failed run with --force leaves the old run as it was, too.
+    refused(
+        &[
+            "train",
+            "--scene",
+            "scenes/3x1.toml",
+            "--alpha",
+            "2",
+            "--force",
+            "--out",
+            &out,
+        ],
+        "alpha",
+    );
+    assert_eq!(
+        std::fs::read(Path::new(&out).join("episodes.csv")).unwrap(),
+        before
+    );
+    train(&out, "9", &["--force"]);
+    assert_ne!(
+        std::fs::read(Path::new(&out).join("episodes.csv")).unwrap(),
+        before
+    );
+}
+
+#[test]
+fn bad_input_gets_one_clear_error_and_writes_nothing() {
+    let dir = temp();
+    let out = path(dir.path(), "never");
+    let scene = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let zero = scene("zero.toml", "[table]\nwidth = 0\nheight = 1\n");
+    let big = scene("big.toml", "[table]\nwidth = 3\nheight = 40\n");
+    let unknown = scene(
+        "unknown.toml",
+        "[table]\nwidth = 3\nheight = 1\ncolour = \"red\"\n",
+    );
+    let malformed = scene("malformed.toml", "[table\nwidth = 3\n");
+    let same_cell = scene(
+        "same.toml",
+        "[table]\nwidth = 3\nheight = 1\n[start]\ncup = 0\n",
+    );
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--scene", &zero], "table.width = 0"),
+        (vec!["--scene", &big], "table.height = 40"),
+        (vec!["--scene", &unknown], "unknown field `colour`"),
+        (vec!["--scene", &malformed], "malformed.toml, line 1"),
+        (vec!["--scene", &same_cell], "start.cup"),
+        (vec!["--scene", "scenes/none.toml"], "scenes/none.toml"),
+        (
+            vec![
+                "--scene",
+                "scenes/3x1.toml",
+                "--affordances",
+                "oracle",
+                "--accuracy",
+                "1.5",
+            ],
+            "--accuracy 1.5",
+        ),
+        (
+            vec!["--scene", "scenes/3x1.toml", "--accuracy", "-0.1"],
+            "[0, 1]",
+        ),
+        (
+            vec!["--scene", "scenes/3x1.toml", "--mode", "sometimes"],
+            "expected explore or shield",
+        ),
+        (
+            vec!["--scene", "scenes/3x1.toml", "--affordances", "psychic"],
+            "expected none or oracle",
+        ),
+        (
+            vec!["--scene", "scenes/3x1.toml", "--oracle-noise", "loud"],
+            "expected fixed or per-query",
+        ),
+        (
+            vec!["--scene", "scenes/3x1.toml", "--episodes", "0"],
+            "--episodes",
+        ),
+        (
+            vec!["--scene", "scenes/3x1.toml", "--epsilon", "2"],
+            "epsilon",
+        ),
+    ];
+    for (args, needle) in cases {
+        let mut full = vec!["train"];
+        full.extend(args);
+        full.extend(["--out", out.as_str()]);
+        refused(&full, needle);
+        assert!(!Path::new(&out).exists(), "{full:?} created {out}");
+    }
+}
+
+#[test]
+fn eval_refuses_checkpoints_of_another_size_or_corrupt_ones() {
+    let dir = temp();
+    let out = path(dir.path(), "run");
+    train(&out, "7", &[]);
+    let q = Path::new(&out).join("q.bin");
+    let qs = q.display().to_string();
+    refused(
+        &["eval", "--policy", &qs, "--scene", "scenes/2x2.toml"],
+        "is for a 3x1 table",
+    );
+    let mut bytes = std::fs::read(&q).unwrap();
+    bytes[200] ^= 0x40;
+    let corrupt = dir.path().join("corrupt.bin");
+    std::fs::write(&corrupt, &bytes).unwrap();
+    let cs = corrupt.display().to_string();
+    refused(
+        &["eval", "--policy", &cs, "--scene", "scenes/3x1.toml"],
+        "corrupt",
+    );
+    let short = dir.path().join("short.bin");
+    std::fs::write(&short, &bytes[..bytes.len() - 100]).unwrap();
+    let ss = short.display().to_string();
+    refused(
+        &["eval", "--policy", &ss, "--scene", "scenes/3x1.toml"],
+        "truncated",
+    );
+    let csv = Path::new(&out).join("episodes.csv").display().to_string();
+    refused(
+        &["eval", "--policy", &csv, "--scene", "scenes/3x1.toml"],
+        "not a tabletop Q-table checkpoint",
+    );
+    refused(&["eval", "--policy", &cs], "corrupt");
+}
+
+#[test]
+fn dataset_writes_one_row_per_step() {
+    let dir = temp();
+    let out = path(dir.path(), "data.csv");
+    let text = ok(&[
+        "dataset",
+        "--scene",
+        "scenes/2x2.toml",
+        "--episodes",
+        "40",
+        "--out",
+        &out,
+    ]);
+    assert!(text.contains("rows from 40 episodes"), "{text}");
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some(
+            "state,action,failed,next_state,arm,cup,sponge,held,dirty,action_name,effect,episode,step"
+        )
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let failed: Vec<_> = rows.iter().filter(|r| r[2] == "1").collect();
+    assert!(!failed.is_empty());
+    for r in &failed {
+        assert_eq!(r[0], r[3], "a failed step leaves the state as it was");
+        assert!(r[10].starts_with("failed:"));
+    }
+    assert!(rows.iter().all(|r| r[8].len() == 4 && !r[7].is_empty()));
+    // Episodes are numbered in order and each starts at step 0.
+    assert_eq!(rows[0][11..], ["0", "0"]);
+    assert_eq!(rows.last().unwrap()[11], "39");
+    refused(
+        &["dataset", "--scene", "scenes/2x2.toml", "--out", &out],
+        "exists",
+    );
+}
+
+#[test]
+fn reproduce_writes_a_deterministic_report() {
+    let dir = temp();
+    let (a, b) = (path(dir.path(), "a"), path(dir.path(), "b"));
+    let args = |out: &str| {
+        vec![
+            "reproduce".to_string(),
+            "--out".into(),
+            out.into(),
+            "--seeds".into(),
+            "2".into(),
+            "--episodes".into(),
+            "60".into(),
+            "--sizes".into(),
+            "3x1,2x2".into(),
+        ]
+    };
+    let run = |out: &str| {
+        let a: Vec<String> = args(out);
+        ok(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let text = run(&a);
+    assert!(
+        text.contains("12 runs (2 sizes × 3 methods × 2 seeds)"),
+        "{text}"
+    );
+    run(&b);
+    let read = |run: &str, file: &str| std::fs::read(PathBuf::from(run).join(file)).unwrap();
+    for file in ["report.md", "report.json"] {
+        assert_eq!(read(&a, file), read(&b, file), "{file}");
+    }
+    let md = String::from_utf8(read(&a, "report.md")).unwrap();
+    for needle in [
+        "## Table III",
+        "| 3x1 | 1,536 | 7,680 |",
+        "0.57 ± 0.69",
+        "figure_2x2.png",
+        "affordances (shield)",
+    ] {
+        assert!(md.contains(needle), "{needle}");
+    }
+    for size in ["3x1", "2x2"] {
+        assert_eq!(&read(&a, &format!("figure_{size}.png"))[..4], b"\x89PNG");
+    }
+    let json: serde_json::Value = serde_json::from_slice(&read(&a, "report.json")).unwrap();
+    assert_eq!(
+        json["sizes"][0]["methods"][0]["curve_mean"]
+            .as_array()
+            .unwrap()
+            .len(),
+        60
+    );
+    refused(
+        &["reproduce", "--out", &a, "--sizes", "3x1"],
+        "already holds a run",
+    );
+    refused(
+        &[
+            "reproduce",
+            "--out",
+            &path(dir.path(), "c"),
+            "--sizes",
+            "9x9",
+        ],
+        "unknown table size `9x9`",
+    );
+}
+
+#[test]
+fn bench_reports_steps_per_second() {
+    let json: serde_json::Value =
+        serde_json::from_str(&ok(&["bench", "--json", "--seconds", "0.05"])).unwrap();
+    let cases = json["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 2);
+    for case in cases {
+        assert!(case["steps_per_second"].as_f64().unwrap() > 0.0);
+        assert!(case["steps"].as_u64().unwrap() > 0);
+    }
+    assert_eq!(json["threads"], 1);
+}
