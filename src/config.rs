@@ -1,13 +1,13 @@
 //! A training run's resolved configuration, written as `config.toml` beside its outputs, and the
 //! command-line arguments it is built from.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 use serde::{Deserialize, Serialize};
 use tabletop_learn::{
-    AffordanceSpec, DEFAULT_DENSE_BUDGET, Method, Mode, OracleNoise, SarsaConfig,
+    AffordanceSpec, DEFAULT_DENSE_BUDGET, Method, Mode, OracleNoise, RunSpec, SarsaConfig,
 };
 
 use crate::scene_file::{LoadedScene, SceneFile};
@@ -137,6 +137,41 @@ impl SarsaArgs {
         };
         config.validate().map_err(|e| anyhow!("--{e}"))?;
         Ok(config)
+    }
+}
+
+/// Everything a SARSA run on a scene needs: `train` and `dataset` share these.
+#[derive(Args, Clone, Debug)]
+pub struct LearnArgs {
+    /// Scene file, such as scenes/3x1.toml.
+    #[arg(long)]
+    pub scene: PathBuf,
+    /// Backend that steps the environment: `grid` (the rules).
+    #[arg(long, default_value = "grid", value_parser = ["grid"])]
+    pub backend: String,
+    #[command(flatten)]
+    pub method: MethodArgs,
+    #[command(flatten)]
+    pub length: RunLengthArgs,
+    #[command(flatten)]
+    pub sarsa: SarsaArgs,
+}
+
+impl LearnArgs {
+    /// Reads the scene and checks every option; nothing is written before this succeeds.
+    pub fn resolve(&self, eval_episodes: u32) -> Result<(LoadedScene, RunSpec)> {
+        let loaded = crate::scene_file::load(&self.scene)?;
+        let spec = RunSpec {
+            scene: loaded.scene,
+            method: self.method.method()?,
+            sarsa: self.sarsa.config()?,
+            episodes: self.length.episodes,
+            max_steps: self.length.max_steps,
+            seed: self.length.seed,
+            eval_episodes,
+            dense_budget: self.length.q_budget_mib << 20,
+        };
+        Ok((loaded, spec))
     }
 }
 

@@ -7,27 +7,16 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 use tabletop_grid::{Action, Effect, Grid, Object, StateCode, Step};
-use tabletop_learn::{EpisodeRecord, Observer, RunSpec};
+use tabletop_learn::{EpisodeRecord, Observer};
 
-use crate::config::{MethodArgs, RunLengthArgs, SarsaArgs};
+use crate::config::LearnArgs;
 use crate::output::{check_new_file, write_atomic};
 use crate::progress::{EpisodeBar, bar};
-use crate::scene_file;
 
 #[derive(Args)]
 pub struct DatasetArgs {
-    /// Scene file, such as scenes/3x1.toml.
-    #[arg(long)]
-    scene: PathBuf,
-    /// Backend that steps the environment: `grid` (the rules).
-    #[arg(long, default_value = "grid", value_parser = ["grid"])]
-    backend: String,
     #[command(flatten)]
-    method: MethodArgs,
-    #[command(flatten)]
-    length: RunLengthArgs,
-    #[command(flatten)]
-    sarsa: SarsaArgs,
+    learn: LearnArgs,
     /// Output CSV file.
     #[arg(long)]
     out: PathBuf,
@@ -88,20 +77,8 @@ impl Observer for Rows {
 }
 
 pub fn run(args: DatasetArgs) -> Result<()> {
-    let loaded = scene_file::load(&args.scene)?;
-    let method = args.method.method()?;
-    let sarsa = args.sarsa.config()?;
+    let (loaded, spec) = args.learn.resolve(0)?;
     check_new_file(&args.out, args.force)?;
-    let spec = RunSpec {
-        scene: loaded.scene,
-        method,
-        sarsa,
-        episodes: args.length.episodes,
-        max_steps: args.length.max_steps,
-        seed: args.length.seed,
-        eval_episodes: 0,
-        dense_budget: args.length.q_budget_mib << 20,
-    };
     let progress = bar(spec.episodes as u64, "episodes");
     let mut rows = Rows {
         grid: loaded.scene.grid,

@@ -6,28 +6,17 @@ use std::time::Instant;
 use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
-use tabletop_learn::{Checkpoint, MeanStd, RunSpec, TrainingSummary, episodes_csv, moving_average};
+use tabletop_learn::{Checkpoint, MeanStd, TrainingSummary, episodes_csv, moving_average};
 use tabletop_report::{Curve, Figure, Stroke};
 
-use crate::config::{CONFIG_FORMAT, MethodArgs, RunConfig, RunLengthArgs, SarsaArgs};
+use crate::config::{CONFIG_FORMAT, LearnArgs, RunConfig};
 use crate::output::{prepare_dir, write_atomic, write_atomic_with};
 use crate::progress::{EpisodeBar, bar};
-use crate::scene_file;
 
 #[derive(Args)]
 pub struct TrainArgs {
-    /// Scene file, such as scenes/3x1.toml.
-    #[arg(long)]
-    scene: PathBuf,
-    /// Backend that steps the environment: `grid` (the rules).
-    #[arg(long, default_value = "grid", value_parser = ["grid"])]
-    backend: String,
     #[command(flatten)]
-    method: MethodArgs,
-    #[command(flatten)]
-    length: RunLengthArgs,
-    #[command(flatten)]
-    sarsa: SarsaArgs,
+    learn: LearnArgs,
     /// Greedy episodes played after training.
     #[arg(long, default_value_t = 10)]
     eval_episodes: u32,
@@ -67,35 +56,24 @@ pub struct QTableSummary {
 }
 
 pub fn run(args: TrainArgs) -> Result<()> {
-    let loaded = scene_file::load(&args.scene)?;
-    let method = args.method.method()?;
-    let sarsa = args.sarsa.config()?;
+    let (loaded, spec) = args.learn.resolve(args.eval_episodes)?;
     prepare_dir(&args.out, "summary.json", args.force)?;
     let config = RunConfig {
         format: CONFIG_FORMAT,
-        backend: args.backend.clone(),
+        backend: args.learn.backend.clone(),
         scene_path: loaded.source.clone(),
-        seed: args.length.seed,
-        episodes: args.length.episodes,
-        max_steps: args.length.max_steps,
-        eval_episodes: args.eval_episodes,
-        dense_budget_bytes: args.length.q_budget_mib << 20,
-        method: method.clone(),
-        sarsa,
+        seed: spec.seed,
+        episodes: spec.episodes,
+        max_steps: spec.max_steps,
+        eval_episodes: spec.eval_episodes,
+        dense_budget_bytes: spec.dense_budget,
+        method: spec.method.clone(),
+        sarsa: spec.sarsa,
         scene: loaded.resolved(),
     };
     write_atomic(&args.out.join("config.toml"), config.to_toml().as_bytes())?;
+    let method = &spec.method;
 
-    let spec = RunSpec {
-        scene: loaded.scene,
-        method: method.clone(),
-        sarsa,
-        episodes: config.episodes,
-        max_steps: config.max_steps,
-        seed: config.seed,
-        eval_episodes: config.eval_episodes,
-        dense_budget: config.dense_budget_bytes,
-    };
     let started = Instant::now();
     let progress = bar(config.episodes as u64, "episodes");
     let result = spec.run_observed(&mut EpisodeBar(progress.clone()));
