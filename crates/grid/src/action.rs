@@ -35,7 +35,18 @@ impl Action {
 
     #[inline]
     pub fn from_index(index: usize) -> Option<Action> {
-        Action::ALL.get(index).copied()
+        // A match, not a lookup in `ALL`: the index is the discriminant, so this compiles to a
+        // range check and no load (it sits on the path from a Q-row to the chosen action).
+        match index {
+            0 => Some(Action::PickUp),
+            1 => Some(Action::PutDown),
+            2 => Some(Action::Clean),
+            3 => Some(Action::GoLeft),
+            4 => Some(Action::GoRight),
+            5 => Some(Action::GoUp),
+            6 => Some(Action::GoDown),
+            _ => None,
+        }
     }
 
     /// The snake-case name used in files and on the command line.
@@ -142,7 +153,7 @@ impl ActionMask {
         for _ in 0..n {
             bits &= bits.wrapping_sub(1);
         }
-        (bits != 0).then(|| Action::ALL[bits.trailing_zeros() as usize])
+        Action::from_index(bits.trailing_zeros() as usize)
     }
 
     pub fn iter(self) -> impl Iterator<Item = Action> {

@@ -98,7 +98,9 @@ impl Env for GridEnv {
         self.scene.grid.encode(&self.state)
     }
 
-    #[inline]
+    // Always inlined, with `Grid::transition`: the learner's loop is compiled once per kind of
+    // Q-table, and a `Step` returned through memory would cost it more than the rules do.
+    #[inline(always)]
     fn step(&mut self, action: Action) -> Step {
         debug_assert!(action.index() < self.scene.grid.action_count());
         let transition = self.scene.grid.transition(&self.state, action);

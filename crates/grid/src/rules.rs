@@ -127,6 +127,44 @@ pub struct Transition {
     pub status: Status,
 }
 
+/// The rules of the failed states, in one place: for Pick Up, Put Down and Clean (in that order),
+/// two (condition, failure) pairs, the first taking precedence. Written as independent
+/// conditions so that they compile to selects, not branches: they run on every step.
+#[inline]
+fn failure_rules(state: &State) -> [[(bool, Failure); 2]; 3] {
+    let holds_cup = state.held == Some(Object::Cup);
+    let holds_sponge = state.held == Some(Object::Sponge);
+    let cup_stands_here = !holds_cup & (state.cup == state.arm);
+    let sponge_stands_here = !holds_sponge & (state.sponge == state.arm);
+    [
+        [
+            (holds_cup, Failure::CupPressedIntoTable),
+            (holds_sponge & cup_stands_here, Failure::SpongeCrushesCup),
+        ],
+        [
+            (holds_cup & sponge_stands_here, Failure::CupSetOnSponge),
+            (
+                holds_sponge & cup_stands_here,
+                Failure::SpongePressedOntoCup,
+            ),
+        ],
+        [
+            (holds_cup, Failure::CleanWithCup),
+            (cup_stands_here, Failure::WipeKnocksCupOver),
+        ],
+    ]
+}
+
+/// Bit `i` set: action `i` fails in `state`. The conditions alone, without telling the failure
+/// apart: this is what each step tests.
+#[inline]
+fn failure_bits(state: &State) -> u8 {
+    let rules = failure_rules(state);
+    (0..3).fold(0u8, |bits, i| {
+        bits | ((rules[i][0].0 | rules[i][1].0) as u8) << i
+    })
+}
+
 impl Grid {
     /// The failure `action` causes in `state`, if any.
     #[inline]
@@ -134,45 +172,28 @@ impl Grid {
         self.failures(state).get(action.index()).copied().flatten()
     }
 
-    /// The rules of the failed states, in one place: why Pick Up, Put Down and Clean (in that
-    /// order) would fail in `state`. Moves never fail. Written as independent conditions so that
-    /// it compiles to selects, not branches: it runs on every step.
+    /// Why Pick Up, Put Down and Clean (in that order) would fail in `state`. Moves never fail.
     #[inline]
     pub fn failures(&self, state: &State) -> [Option<Failure>; 3] {
-        let holds_cup = state.held == Some(Object::Cup);
-        let holds_sponge = state.held == Some(Object::Sponge);
-        let cup_stands_here = !holds_cup & (state.cup == state.arm);
-        let sponge_stands_here = !holds_sponge & (state.sponge == state.arm);
-        let rule = |applies: bool, failure: Failure| applies.then_some(failure);
-        [
-            rule(holds_cup, Failure::CupPressedIntoTable).or(rule(
-                holds_sponge & cup_stands_here,
-                Failure::SpongeCrushesCup,
-            )),
-            rule(holds_cup & sponge_stands_here, Failure::CupSetOnSponge).or(rule(
-                holds_sponge & cup_stands_here,
-                Failure::SpongePressedOntoCup,
-            )),
-            rule(holds_cup, Failure::CleanWithCup)
-                .or(rule(cup_stands_here, Failure::WipeKnocksCupOver)),
-        ]
+        failure_rules(state)
+            .map(|[(first, f), (second, g)]| first.then_some(f).or(second.then_some(g)))
     }
 
     /// The true safe set: the actions of this table that do not fail in `state`.
     #[inline]
     pub fn safe_actions(&self, state: &State) -> ActionMask {
-        let failures = self.failures(state);
-        let unsafe_bits = (0..3).fold(0u8, |bits, i| bits | (failures[i].is_some() as u8) << i);
-        ActionMask::from_bits(self.all_actions().bits() & !unsafe_bits)
+        ActionMask::from_bits(self.all_actions().bits() & !failure_bits(state))
     }
 
-    /// Applies `action` to `state` by the rules above.
-    #[inline]
+    /// Applies `action` to `state` by the rules above. Always inlined: it runs on every step.
+    #[inline(always)]
     pub fn transition(&self, state: &State, action: Action) -> Transition {
-        if let Some(failure) = self.failure(state, action) {
+        // Whether the step fails is a bit of a mask, on every step; which failure it is, only
+        // when it does.
+        if failure_bits(state) >> action.index() & 1 == 1 {
             return Transition {
                 next: *state,
-                effect: Effect::Failed(failure),
+                effect: Effect::Failed(self.failure(state, action).expect("its bit is set")),
                 status: Status::Failed,
             };
         }

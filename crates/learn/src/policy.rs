@@ -128,14 +128,19 @@ pub fn greedy<R: Rng + ?Sized>(q_row: &[f32], candidates: ActionMask, rng: &mut 
 #[inline(always)]
 fn best_actions<const N: usize>(q_row: &[f32; N], candidates: ActionMask) -> ActionMask {
     let bits = candidates.bits();
-    // Non-candidates drop out as −∞ (Q-values are finite), off the dependency chain of the max.
-    let v: [f32; N] = std::array::from_fn(|i| {
-        if bits >> i & 1 == 1 {
-            q_row[i]
-        } else {
-            f32::NEG_INFINITY
-        }
-    });
+    // Every action is a candidate in the greedy branch of Algorithm 2: the row as it is. Else
+    // non-candidates drop out as −∞ (Q-values are finite), off the dependency chain of the max.
+    let v: [f32; N] = if u32::from(bits) == (1 << N) - 1 {
+        *q_row
+    } else {
+        std::array::from_fn(|i| {
+            if bits >> i & 1 == 1 {
+                q_row[i]
+            } else {
+                f32::NEG_INFINITY
+            }
+        })
+    };
     // A pairwise tree: log2(N) levels of `maxss` instead of a chain of N.
     let max = |a: f32, b: f32| if a > b { a } else { b };
     let mut level = v;
@@ -148,9 +153,10 @@ fn best_actions<const N: usize>(q_row: &[f32; N], candidates: ActionMask) -> Act
         width = half;
     }
     let best = level[0];
+    // No value exceeds the max, so `>=` finds the ties: one flag to test, where `==` takes two.
     let mut ties = 0u8;
     for (i, &value) in v.iter().enumerate() {
-        ties |= ((value == best) as u8) << i;
+        ties |= ((value >= best) as u8) << i;
     }
     ActionMask::from_bits(ties)
 }

@@ -119,6 +119,18 @@ impl QTable {
         row as usize * self.actions
     }
 
+    /// The rows of a dense table of `N` actions, for the learner's loop; `None` when the table
+    /// is sparse or its rows have another width.
+    #[inline]
+    pub(crate) fn dense_rows<const N: usize>(&mut self) -> Option<DenseRows<'_, N>> {
+        if self.rows.is_some() || self.actions != N {
+            return None;
+        }
+        let (rows, rest) = self.values.as_chunks_mut();
+        debug_assert!(rest.is_empty());
+        Some(DenseRows(rows))
+    }
+
     /// A dense table from all its values, `actions` per state in code order.
     pub(crate) fn dense_from_values(actions: usize, values: Vec<f32>) -> QTable {
         QTable {
@@ -164,6 +176,42 @@ impl QTable {
                 out
             }
         }
+    }
+}
+
+/// Row access as the learner's loop needs it: from a [`QTable`], or from [`DenseRows`].
+pub(crate) trait Rows {
+    /// `Q(s, ·)`.
+    fn row(&self, state: StateCode) -> &[f32];
+    /// `Q(s, a)` to update.
+    fn value_mut(&mut self, state: StateCode, action: Action) -> &mut f32;
+}
+
+impl Rows for QTable {
+    #[inline(always)]
+    fn row(&self, state: StateCode) -> &[f32] {
+        QTable::row(self, state)
+    }
+
+    #[inline(always)]
+    fn value_mut(&mut self, state: StateCode, action: Action) -> &mut f32 {
+        QTable::value_mut(self, state, action)
+    }
+}
+
+/// A dense table's values borrowed as rows of `N` actions. Held in a local for an episode, it
+/// spares each access the storage test and the multiply by a run-time width: one bounds check.
+pub(crate) struct DenseRows<'a, const N: usize>(&'a mut [[f32; N]]);
+
+impl<const N: usize> Rows for DenseRows<'_, N> {
+    #[inline(always)]
+    fn row(&self, state: StateCode) -> &[f32] {
+        &self.0[state.index()]
+    }
+
+    #[inline(always)]
+    fn value_mut(&mut self, state: StateCode, action: Action) -> &mut f32 {
+        &mut self.0[state.index()][action.index()]
     }
 }
 

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use tabletop_grid::{Action, Affordances, Env, StateCode, Status, Step};
 
 use crate::policy::{EpsilonGreedy, Mode};
-use crate::qtable::QTable;
+use crate::qtable::{QTable, Rows};
 use crate::seed::{episode_seed, stream_seed};
 
 /// Seed streams of a run.
@@ -152,27 +152,77 @@ impl Learner {
         self.episodes
     }
 
-    /// One episode of SARSA, read top to bottom as in the paper.
+    /// One episode of SARSA.
     pub fn run_episode<E: Env, A: Affordances + ?Sized, O: Observer + ?Sized>(
         &mut self,
         env: &mut E,
         affordances: &mut A,
         observer: &mut O,
     ) -> EpisodeRecord {
-        // Q-values are f32: a dense 7x1 table stays at 4 MB.
-        let (alpha, gamma) = (self.config.alpha as f32, self.config.gamma as f32);
-        let mut record = EpisodeRecord {
-            episode: self.episodes,
-            ret: 0.0,
-            steps: 0,
-            outcome: Outcome::Truncated,
-            explorations: 0,
-            restricted: 0,
+        let episode = Episode {
+            policy: self.policy,
+            // Q-values are f32: a dense 7x1 table stays at 4 MB.
+            alpha: self.config.alpha as f32,
+            gamma: self.config.gamma as f32,
+            rng: self.rng.clone(),
+            record: EpisodeRecord {
+                episode: self.episodes,
+                ret: 0.0,
+                steps: 0,
+                outcome: Outcome::Truncated,
+                explorations: 0,
+                restricted: 0,
+            },
         };
-        let mut s = env.reset(episode_seed(self.seed, self.episodes));
-        let mut choice = self
-            .policy
-            .select(self.q.row(s), s, affordances, &mut self.rng);
+        let s = env.reset(episode_seed(self.seed, self.episodes));
+        // The loop is compiled for each kind of table: dense rows of the paper's 5 or 7 actions,
+        // a width known at compile time, else the table's own lookups.
+        let (record, rng) = if let Some(mut rows) = self.q.dense_rows::<5>() {
+            episode.run(&mut rows, s, env, affordances, observer)
+        } else if let Some(mut rows) = self.q.dense_rows::<7>() {
+            episode.run(&mut rows, s, env, affordances, observer)
+        } else {
+            episode.run(&mut self.q, s, env, affordances, observer)
+        };
+        self.rng = rng;
+        self.episodes += 1;
+        observer.on_episode(&record);
+        record
+    }
+}
+
+/// What one episode needs besides the Q-table, the environment and the affordances.
+struct Episode {
+    policy: EpsilonGreedy,
+    alpha: f32,
+    gamma: f32,
+    rng: Pcg64Mcg,
+    record: EpisodeRecord,
+}
+
+impl Episode {
+    /// SARSA from `s` until the episode ends, read top to bottom as in the paper; returns the
+    /// record and the agent's stream where the episode left it.
+    ///
+    /// Compiled apart for each kind of table, so that each copy gets the whole step inlined.
+    /// The fields become locals, so that the stream's state stays in registers through the loop.
+    #[inline(never)]
+    fn run<Q: Rows, E: Env, A: Affordances + ?Sized, O: Observer + ?Sized>(
+        self,
+        q: &mut Q,
+        mut s: StateCode,
+        env: &mut E,
+        affordances: &mut A,
+        observer: &mut O,
+    ) -> (EpisodeRecord, Pcg64Mcg) {
+        let Episode {
+            policy,
+            alpha,
+            gamma,
+            mut rng,
+            mut record,
+        } = self;
+        let mut choice = policy.select(q.row(s), s, affordances, &mut rng);
         loop {
             let a = choice.action;
             record.explorations += choice.explored as u32;
@@ -189,11 +239,11 @@ impl Learner {
             let q_next = if step.terminated {
                 0.0
             } else {
-                let row = self.q.row(s_next);
-                choice = self.policy.select(row, s_next, affordances, &mut self.rng);
+                let row = q.row(s_next);
+                choice = policy.select(row, s_next, affordances, &mut rng);
                 row[choice.action.index()]
             };
-            let q_sa = self.q.value_mut(s, a);
+            let q_sa = q.value_mut(s, a);
             *q_sa += alpha * (r + gamma * q_next - *q_sa);
 
             if step.terminated || step.truncated {
@@ -202,9 +252,7 @@ impl Learner {
             }
             s = s_next;
         }
-        self.episodes += 1;
-        observer.on_episode(&record);
-        record
+        (record, rng)
     }
 }
 
