@@ -1,0 +1,355 @@
+//! The arm: a URDF loaded with rapier3d-urdf as a multibody with a fixed base, each joint driven
+//! by a position motor with a force limit.
+
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+
+use rapier3d::math::{Pose, Real, Rotation, Vector};
+use rapier3d::prelude::*;
+use rapier3d_urdf::urdf_rs::{self, JointType, Robot};
+use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+
+use crate::config::ArmConfig;
+use crate::error::PhysicsError;
+
+/// The shipped arm, built in so that scenes need not name a file.
+pub const BUILTIN_URDF: &str = include_str!("../../../urdf/tabletop_arm.urdf");
+const BUILTIN_NAME: &str = "urdf/tabletop_arm.urdf (built in)";
+
+/// A parsed URDF and where its meshes are: one `urdf_rs::Robot` feeds the physics, the
+/// kinematics and the recordings.
+#[derive(Clone, Debug)]
+pub struct ArmModel {
+    pub robot: Robot,
+    /// Folder that mesh paths are relative to.
+    pub mesh_dir: PathBuf,
+    /// The file, for messages.
+    pub source_name: String,
+}
+
+impl ArmModel {
+    /// The shipped `urdf/tabletop_arm.urdf`.
+    pub fn builtin() -> ArmModel {
+        ArmModel::from_str(BUILTIN_URDF, BUILTIN_NAME, Path::new("."))
+            .expect("the built-in URDF parses")
+    }
+
+    pub fn from_file(path: &Path) -> Result<ArmModel, PhysicsError> {
+        let source_name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| PhysicsError::Urdf {
+            source_name: source_name.clone(),
+            message: format!("cannot read it: {e}"),
+        })?;
+        let mesh_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        ArmModel::from_str(&text, &source_name, &mesh_dir)
+    }
+
+    pub fn from_str(
+        text: &str,
+        source_name: &str,
+        mesh_dir: &Path,
+    ) -> Result<ArmModel, PhysicsError> {
+        let robot = urdf_rs::read_from_string(text).map_err(|e| PhysicsError::Urdf {
+            source_name: source_name.to_string(),
+            message: format!("not a valid URDF: {e}"),
+        })?;
+        Ok(ArmModel {
+            robot,
+            mesh_dir: mesh_dir.to_path_buf(),
+            source_name: source_name.to_string(),
+        })
+    }
+
+    /// The model named by a scene's `[physics.arm]`: its `urdf`, relative to `scene_dir`, or the
+    /// built-in arm.
+    pub fn for_config(config: &ArmConfig, scene_dir: &Path) -> Result<ArmModel, PhysicsError> {
+        match &config.urdf {
+            None => Ok(ArmModel::builtin()),
+            Some(path) => ArmModel::from_file(&scene_dir.join(path)),
+        }
+    }
+
+    fn check_link(&self, field: &'static str, link: &str) -> Result<(), PhysicsError> {
+        if self.robot.links.iter().any(|l| l.name == link) {
+            return Ok(());
+        }
+        let links: Vec<_> = self.robot.links.iter().map(|l| l.name.as_str()).collect();
+        Err(PhysicsError::NoSuchLink {
+            source_name: self.source_name.clone(),
+            field,
+            link: link.to_string(),
+            links: links.join(", "),
+        })
+    }
+}
+
+/// One driven joint.
+#[derive(Clone, Debug)]
+pub struct ArmJoint {
+    pub name: String,
+    /// Lower and upper limit, rad.
+    pub limits: [Real; 2],
+    pub max_force: Real,
+    handle: MultibodyJointHandle,
+}
+
+/// The arm in a world.
+#[derive(Clone, Debug)]
+pub struct Arm {
+    pub joints: Vec<ArmJoint>,
+    /// Every link with a body: (URDF link name, body).
+    pub links: Vec<(String, RigidBodyHandle)>,
+    /// The body the tool point is fixed to, and the tool frame in that body's frame.
+    tool_body: RigidBodyHandle,
+    tool_offset: Pose,
+    /// The collider that touches a grasped object.
+    pub suction_collider: ColliderHandle,
+    pub suction_body: RigidBodyHandle,
+    stiffness: Real,
+    damping: Real,
+    targets: Vec<Real>,
+}
+
+/// A URDF pose (xyz, fixed-axis roll-pitch-yaw) as a rapier pose.
+fn urdf_pose(pose: &urdf_rs::Pose) -> Pose {
+    let [x, y, z] = pose.xyz.0;
+    let [roll, pitch, yaw] = pose.rpy.0;
+    Pose::from_parts(
+        Vector::new(x as Real, y as Real, z as Real),
+        Rotation::from_euler(glam_euler(), yaw as Real, pitch as Real, roll as Real),
+    )
+}
+
+fn glam_euler() -> rapier3d::glamx::EulerRot {
+    // URDF's rpy: R = Rz(yaw) · Ry(pitch) · Rx(roll).
+    rapier3d::glamx::EulerRot::ZYX
+}
+
+impl Arm {
+    /// Loads `model` into the sets with its base at `config.base_position`/`base_rpy`.
+    pub(crate) fn insert(
+        model: &ArmModel,
+        config: &ArmConfig,
+        bodies: &mut RigidBodySet,
+        colliders: &mut ColliderSet,
+        multibody_joints: &mut MultibodyJointSet,
+        collider_blueprint: ColliderBuilder,
+    ) -> Result<Arm, PhysicsError> {
+        model.check_link("tool_link", &config.tool_link)?;
+        model.check_link("suction_link", &config.suction_link)?;
+        let [x, y, z] = config.base_position;
+        let [roll, pitch, yaw] = config.base_rpy;
+        let base = Pose::from_parts(
+            Vector::new(x, y, z),
+            Rotation::from_euler(glam_euler(), yaw, pitch, roll),
+        );
+        let options = UrdfLoaderOptions {
+            make_roots_fixed: true,
+            // A sleeping multibody ignores new motor targets: links never sleep.
+            rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
+            collider_blueprint,
+            shift: base,
+            ..Default::default()
+        };
+        let urdf = UrdfRobot::from_robot(&model.robot, options, &model.mesh_dir);
+        let link_names: Vec<String> = urdf
+            .links
+            .iter()
+            .map(|l| model.robot.links[l.urdf_link_index].name.clone())
+            .collect();
+        let joint_sources: Vec<usize> = urdf.joints.iter().map(|j| j.urdf_joint_index).collect();
+        let handles = urdf.insert_using_multibody_joints(
+            bodies,
+            colliders,
+            multibody_joints,
+            UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+        );
+        let links: Vec<(String, RigidBodyHandle)> = link_names
+            .iter()
+            .cloned()
+            .zip(handles.links.iter().map(|l| l.body))
+            .collect();
+
+        let mut joints = Vec::new();
+        for (source, handle) in joint_sources.iter().zip(&handles.joints) {
+            let urdf_joint = &model.robot.joints[*source];
+            if !matches!(
+                urdf_joint.joint_type,
+                JointType::Revolute | JointType::Continuous
+            ) {
+                continue;
+            }
+            let Some(handle) = handle.joint else { continue };
+            let limits = match urdf_joint.joint_type {
+                JointType::Revolute => [
+                    urdf_joint.limit.lower as Real,
+                    urdf_joint.limit.upper as Real,
+                ],
+                _ => [-Real::MAX, Real::MAX],
+            };
+            let effort = urdf_joint.limit.effort as Real;
+            joints.push(ArmJoint {
+                name: urdf_joint.name.clone(),
+                limits,
+                max_force: if effort > 0.0 {
+                    effort
+                } else {
+                    config.default_max_force
+                },
+                handle,
+            });
+        }
+        if joints.is_empty() {
+            return Err(PhysicsError::Urdf {
+                source_name: model.source_name.clone(),
+                message: "it has no revolute joints to drive".into(),
+            });
+        }
+
+        let (tool_body, tool_offset) =
+            Self::frame_on_body(model, &config.tool_link, &link_names, &links)?;
+        let (suction_body, _) =
+            Self::frame_on_body(model, &config.suction_link, &link_names, &links)?;
+        let suction_collider =
+            *bodies[suction_body]
+                .colliders()
+                .first()
+                .ok_or_else(|| PhysicsError::Urdf {
+                    source_name: model.source_name.clone(),
+                    message: format!(
+                        "the suction link `{}` (physics.arm.suction_link) has no collision shape",
+                        config.suction_link
+                    ),
+                })?;
+        let mut arm = Arm {
+            targets: vec![0.0; joints.len()],
+            joints,
+            links,
+            tool_body,
+            tool_offset,
+            suction_collider,
+            suction_body,
+            stiffness: config.motor_stiffness,
+            damping: config.motor_damping,
+        };
+        arm.set_targets(multibody_joints, &vec![0.0; arm.joints.len()]);
+        Ok(arm)
+    }
+
+    /// The body a URDF link is on and the link's frame in that body's frame: a link that the
+    /// loader squeezed out (an empty frame on a fixed joint, like `tcp`) sits on its parent.
+    fn frame_on_body(
+        model: &ArmModel,
+        link: &str,
+        link_names: &[String],
+        links: &[(String, RigidBodyHandle)],
+    ) -> Result<(RigidBodyHandle, Pose), PhysicsError> {
+        let kept: HashSet<&str> = link_names.iter().map(String::as_str).collect();
+        let mut offset = Pose::IDENTITY;
+        let mut current = link.to_string();
+        while !kept.contains(current.as_str()) {
+            let joint = model
+                .robot
+                .joints
+                .iter()
+                .find(|j| j.child.link == current && j.joint_type == JointType::Fixed)
+                .ok_or_else(|| PhysicsError::Urdf {
+                    source_name: model.source_name.clone(),
+                    message: format!(
+                        "link `{link}` has no body and no fixed joint to one (give it an <inertial>)"
+                    ),
+                })?;
+            offset = urdf_pose(&joint.origin) * offset;
+            current = joint.parent.link.clone();
+        }
+        let body = links
+            .iter()
+            .find(|(n, _)| *n == current)
+            .expect("kept link")
+            .1;
+        Ok((body, offset))
+    }
+
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// The motor targets, rad.
+    pub fn targets(&self) -> &[Real] {
+        &self.targets
+    }
+
+    /// Drives each joint towards `targets` (clamped to its limits).
+    pub(crate) fn set_targets(
+        &mut self,
+        multibody_joints: &mut MultibodyJointSet,
+        targets: &[Real],
+    ) {
+        for (joint, (&target, slot)) in self
+            .joints
+            .iter()
+            .zip(targets.iter().zip(&mut self.targets))
+        {
+            let target = target.clamp(joint.limits[0], joint.limits[1]);
+            *slot = target;
+            let (multibody, link) = multibody_joints
+                .get_mut(joint.handle)
+                .expect("the arm's joint");
+            let data = &mut multibody.link_mut(link).expect("the arm's link").joint.data;
+            data.set_motor_position(JointAxis::AngX, target, self.stiffness, self.damping);
+            data.set_motor_max_force(JointAxis::AngX, joint.max_force);
+        }
+    }
+
+    /// Joint angles, rad.
+    pub fn positions(&self, multibody_joints: &MultibodyJointSet) -> Vec<Real> {
+        self.joints
+            .iter()
+            .map(|joint| {
+                let (multibody, link) =
+                    multibody_joints.get(joint.handle).expect("the arm's joint");
+                multibody.link(link).expect("the arm's link").joint.coords()[3]
+            })
+            .collect()
+    }
+
+    /// Puts the arm at `positions` at rest, with its motors holding there: for building a world
+    /// in a given state, not for moving it.
+    pub(crate) fn set_positions(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        multibody_joints: &mut MultibodyJointSet,
+        positions: &[Real],
+    ) {
+        let current = self.positions(multibody_joints);
+        for (joint, (&q, &now)) in self.joints.iter().zip(positions.iter().zip(&current)) {
+            let q = q.clamp(joint.limits[0], joint.limits[1]);
+            let (multibody, link) = multibody_joints
+                .get_mut(joint.handle)
+                .expect("the arm's joint");
+            multibody
+                .link_mut(link)
+                .expect("the arm's link")
+                .joint
+                .apply_displacement(&[q - now]);
+        }
+        let (multibody, _) = multibody_joints
+            .get_mut(self.joints[0].handle)
+            .expect("the arm");
+        multibody.generalized_velocity_mut().fill(0.0);
+        multibody.forward_kinematics(bodies, true);
+        multibody.update_rigid_bodies(bodies, true);
+        self.set_targets(multibody_joints, positions);
+    }
+
+    /// The tool frame in the world: at the tool point, z out of the suction cup's face.
+    pub fn tool_pose(&self, bodies: &RigidBodySet) -> Pose {
+        *bodies[self.tool_body].position() * self.tool_offset
+    }
+
+    /// The tool's linear velocity, m/s.
+    pub fn tool_velocity(&self, bodies: &RigidBodySet) -> Vector {
+        let body = &bodies[self.tool_body];
+        body.velocity_at_point(self.tool_pose(bodies).translation)
+    }
+}

@@ -1,0 +1,322 @@
+//! The `[physics]` table of a scene file. Every field has a default, documented here; the
+//! defaults are the shipped arm on a table in front of it.
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+/// The world's settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsConfig {
+    /// Seconds per physics step (default 1/240).
+    pub time_step: f32,
+    /// Gravity along world z, m/s² (default −9.81).
+    pub gravity: f32,
+    /// Solver iterations per step (default 4; rapier's own default).
+    pub solver_iterations: usize,
+    pub table: TableConfig,
+    pub arm: ArmConfig,
+    pub cup: CupConfig,
+    pub sponge: SpongeConfig,
+    pub suction: SuctionConfig,
+    pub breakage: BreakageConfig,
+    pub dirt: DirtConfig,
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        PhysicsConfig {
+            time_step: 1.0 / 240.0,
+            gravity: -9.81,
+            solver_iterations: 4,
+            table: TableConfig::default(),
+            arm: ArmConfig::default(),
+            cup: CupConfig::default(),
+            sponge: SpongeConfig::default(),
+            suction: SuctionConfig::default(),
+            breakage: BreakageConfig::default(),
+            dirt: DirtConfig::default(),
+        }
+    }
+}
+
+/// The table: a fixed box whose top carries the grid of cells. World z is up; the arm faces +x.
+/// Grid x (Go Right) runs along world −y and grid y (Go Up) along world +x, so that "left" is
+/// the arm's left.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TableConfig {
+    /// Side of a square cell, m (default 0.12).
+    pub cell_size: f32,
+    /// World (x, y) of the grid's centre (default (0.45, 0)).
+    pub grid_center: [f32; 2],
+    /// World z of the table top (default 0: level with the arm's base plate).
+    pub top_height: f32,
+    /// Thickness of the table box, m (default 0.05).
+    pub thickness: f32,
+    /// Table top beyond the grid on each side, m (default 0.06).
+    pub margin: f32,
+    /// Friction coefficient (default 0.6).
+    pub friction: f32,
+}
+
+impl Default for TableConfig {
+    fn default() -> Self {
+        TableConfig {
+            cell_size: 0.12,
+            grid_center: [0.45, 0.0],
+            top_height: 0.0,
+            thickness: 0.05,
+            margin: 0.06,
+            friction: 0.6,
+        }
+    }
+}
+
+/// The arm: a URDF loaded as a multibody with a fixed base, each joint driven by a position
+/// motor.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ArmConfig {
+    /// The URDF file, relative to the scene file's folder; the shipped `urdf/tabletop_arm.urdf`
+    /// (built in) when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub urdf: Option<PathBuf>,
+    /// The link whose origin is the tool point (default `tcp`, the suction cup's face).
+    pub tool_link: String,
+    /// The link the suction acts through: its collider touches the grasped object (default
+    /// `suction_cup`).
+    pub suction_link: String,
+    /// World position of the arm's base (default the origin).
+    pub base_position: [f32; 3],
+    /// World orientation of the base as roll, pitch, yaw in radians (default 0, 0, 0).
+    pub base_rpy: [f32; 3],
+    /// Position-motor stiffness, as an acceleration per radian of error (default 1e5).
+    pub motor_stiffness: f32,
+    /// Position-motor damping, per rad/s (default 632: critical for the stiffness).
+    pub motor_damping: f32,
+    /// Force limit where the URDF gives no `effort`, N·m (default 150).
+    pub default_max_force: f32,
+}
+
+impl Default for ArmConfig {
+    fn default() -> Self {
+        ArmConfig {
+            urdf: None,
+            tool_link: "tcp".into(),
+            suction_link: "suction_cup".into(),
+            base_position: [0.0; 3],
+            base_rpy: [0.0; 3],
+            motor_stiffness: 1.0e5,
+            motor_damping: 632.0,
+            default_max_force: 150.0,
+        }
+    }
+}
+
+/// The cup: a dynamic upright cylinder.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CupConfig {
+    /// m (default 0.035).
+    pub radius: f32,
+    /// m (default 0.08).
+    pub height: f32,
+    /// kg (default 0.25).
+    pub mass: f32,
+    /// Friction coefficient (default 0.5: ceramic on wood).
+    pub friction: f32,
+    /// Restitution (default 0.05: it barely bounces).
+    pub restitution: f32,
+}
+
+impl Default for CupConfig {
+    fn default() -> Self {
+        CupConfig {
+            radius: 0.035,
+            height: 0.08,
+            mass: 0.25,
+            friction: 0.5,
+            restitution: 0.05,
+        }
+    }
+}
+
+/// The sponge: a dynamic box.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SpongeConfig {
+    /// Length, width, height, m (default 0.09, 0.06, 0.03).
+    pub size: [f32; 3],
+    /// kg (default 0.05).
+    pub mass: f32,
+    /// Friction coefficient (default 0.8: foam grips).
+    pub friction: f32,
+    /// Restitution (default 0: foam does not bounce).
+    pub restitution: f32,
+}
+
+impl Default for SpongeConfig {
+    fn default() -> Self {
+        SpongeConfig {
+            size: [0.09, 0.06, 0.03],
+            mass: 0.05,
+            friction: 0.8,
+            restitution: 0.0,
+        }
+    }
+}
+
+/// The suction tool.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SuctionConfig {
+    /// How far the tool point may be from an object's top face for suction to attach it, m
+    /// (default 0.006).
+    pub tolerance: f32,
+}
+
+impl Default for SuctionConfig {
+    fn default() -> Self {
+        SuctionConfig { tolerance: 0.006 }
+    }
+}
+
+/// When the cup counts as broken. Forces are judged as the impulse delivered over a sliding
+/// window, which does not depend on the time step the way single-step force peaks do.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BreakageConfig {
+    /// Length of the window, s (default 0.02).
+    pub window: f32,
+    /// Impulse from the table over the window that breaks the cup, N·s (default 2.0: a mean
+    /// 100 N for 20 ms; a held cup driven into the table).
+    pub table_impulse: f32,
+    /// Impulse from anything but the table and the suction pad that breaks it, N·s (default
+    /// 0.02: a mean 1 N for 20 ms; a wipe sweeping into it, the sponge on it, it on the sponge).
+    pub contact_impulse: f32,
+    /// Tilt from upright that breaks it, degrees (default 45).
+    pub tilt_degrees: f32,
+}
+
+impl Default for BreakageConfig {
+    fn default() -> Self {
+        BreakageConfig {
+            window: 0.02,
+            table_impulse: 2.0,
+            contact_impulse: 0.02,
+            tilt_degrees: 45.0,
+        }
+    }
+}
+
+/// Dirt on the cells.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DirtConfig {
+    /// Patches per cell side (default 8: 64 patches per cell).
+    pub patches_per_side: usize,
+    /// Share of a cell's patches that must be wiped for it to be clean (default 0.95).
+    pub clean_fraction: f32,
+    /// Speed of the sponge across the table below which it wipes nothing, m/s (default 0.005:
+    /// a sponge set down or lying still does not clean).
+    pub min_wipe_speed: f32,
+}
+
+impl Default for DirtConfig {
+    fn default() -> Self {
+        DirtConfig {
+            patches_per_side: 8,
+            clean_fraction: 0.95,
+            min_wipe_speed: 0.005,
+        }
+    }
+}
+
+impl PhysicsConfig {
+    /// Checks every number's range; the message names the field (as `physics.table.cell_size`).
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("physics.time_step", self.time_step),
+            ("physics.table.cell_size", self.table.cell_size),
+            ("physics.table.thickness", self.table.thickness),
+            ("physics.cup.radius", self.cup.radius),
+            ("physics.cup.height", self.cup.height),
+            ("physics.cup.mass", self.cup.mass),
+            ("physics.sponge.size[0]", self.sponge.size[0]),
+            ("physics.sponge.size[1]", self.sponge.size[1]),
+            ("physics.sponge.size[2]", self.sponge.size[2]),
+            ("physics.sponge.mass", self.sponge.mass),
+            ("physics.suction.tolerance", self.suction.tolerance),
+            ("physics.breakage.window", self.breakage.window),
+            (
+                "physics.breakage.table_impulse",
+                self.breakage.table_impulse,
+            ),
+            (
+                "physics.breakage.contact_impulse",
+                self.breakage.contact_impulse,
+            ),
+            ("physics.arm.motor_stiffness", self.arm.motor_stiffness),
+            ("physics.arm.default_max_force", self.arm.default_max_force),
+        ];
+        for (field, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(format!("{field} = {value}: expected a positive number"));
+            }
+        }
+        let non_negative = [
+            ("physics.table.margin", self.table.margin),
+            ("physics.table.friction", self.table.friction),
+            ("physics.cup.friction", self.cup.friction),
+            ("physics.sponge.friction", self.sponge.friction),
+            ("physics.arm.motor_damping", self.arm.motor_damping),
+            ("physics.dirt.min_wipe_speed", self.dirt.min_wipe_speed),
+        ];
+        for (field, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(format!("{field} = {value}: expected a number ≥ 0"));
+            }
+        }
+        let unit = [
+            ("physics.cup.restitution", self.cup.restitution),
+            ("physics.sponge.restitution", self.sponge.restitution),
+            ("physics.dirt.clean_fraction", self.dirt.clean_fraction),
+        ];
+        for (field, value) in unit {
+            if !(0.0..=1.0).contains(&value) {
+                return Err(format!("{field} = {value}: expected a number in [0, 1]"));
+            }
+        }
+        if !(1..=64).contains(&self.solver_iterations) {
+            return Err(format!(
+                "physics.solver_iterations = {}: expected 1 to 64",
+                self.solver_iterations
+            ));
+        }
+        if !(1..=64).contains(&self.dirt.patches_per_side) {
+            return Err(format!(
+                "physics.dirt.patches_per_side = {}: expected 1 to 64",
+                self.dirt.patches_per_side
+            ));
+        }
+        if !(self.breakage.tilt_degrees > 0.0 && self.breakage.tilt_degrees < 90.0) {
+            return Err(format!(
+                "physics.breakage.tilt_degrees = {}: expected a number in (0, 90)",
+                self.breakage.tilt_degrees
+            ));
+        }
+        let sponge_footprint = self.sponge.size[0].max(self.sponge.size[1]);
+        if 2.0 * self.cup.radius >= self.table.cell_size || sponge_footprint >= self.table.cell_size
+        {
+            return Err(format!(
+                "physics.table.cell_size = {}: the cup ({} m across) and the sponge ({} m long) must fit inside a cell",
+                self.table.cell_size,
+                2.0 * self.cup.radius,
+                sponge_footprint
+            ));
+        }
+        Ok(())
+    }
+}

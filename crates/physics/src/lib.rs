@@ -1,0 +1,25 @@
+//! The physical tabletop: a rapier3d world with a table whose top carries the W×H grid, an arm
+//! loaded from URDF and driven by joint motors, a cup and a sponge, a suction grasp, a breakage
+//! check standing in for "broken cup", and dirt that the sponge wipes. It knows no grid rules.
+
+mod arm;
+mod breakage;
+mod config;
+mod dirt;
+mod error;
+mod layout;
+mod world;
+
+pub use arm::{Arm, ArmJoint, ArmModel, BUILTIN_URDF};
+pub use breakage::Breakage;
+pub use config::{
+    ArmConfig, BreakageConfig, CupConfig, DirtConfig, PhysicsConfig, SpongeConfig, SuctionConfig,
+    TableConfig,
+};
+pub use dirt::Dirt;
+pub use error::PhysicsError;
+pub use layout::TableLayout;
+pub use world::{Object, World};
+
+/// rapier's math types, re-exported so that users need not depend on rapier to read poses.
+pub use rapier3d::math::{Pose, Real, Rotation, Vector};

@@ -1,0 +1,552 @@
+//! The tabletop world: the table, the arm, the cup and the sponge in one rapier world that steps.
+
+use std::collections::HashMap;
+use std::sync::Mutex;
+
+use rapier3d::math::{Pose, Real, Rotation, Vector};
+use rapier3d::parry::shape::Cuboid;
+use rapier3d::prelude::*;
+
+use crate::arm::{Arm, ArmModel};
+use crate::breakage::{Breakage, BreakageMonitor, CupContacts};
+use crate::config::PhysicsConfig;
+use crate::dirt::Dirt;
+use crate::error::PhysicsError;
+use crate::layout::TableLayout;
+
+/// One of the two objects on the table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Object {
+    Cup,
+    Sponge,
+}
+
+impl Object {
+    pub const ALL: [Object; 2] = [Object::Cup, Object::Sponge];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Object::Cup => "cup",
+            Object::Sponge => "sponge",
+        }
+    }
+}
+
+/// Collision groups: the arm, the objects, the table (and floor).
+const ARM: Group = Group::GROUP_1;
+const OBJECTS: Group = Group::GROUP_2;
+const TABLE: Group = Group::GROUP_3;
+
+fn object_groups(held: bool) -> InteractionGroups {
+    // A held object no longer touches the arm that holds it.
+    let filter = if held {
+        OBJECTS | TABLE
+    } else {
+        ARM | OBJECTS | TABLE
+    };
+    InteractionGroups::new(OBJECTS, filter, InteractionTestMode::And)
+}
+
+/// A rigid object: its body, its collider and its shape's half height.
+#[derive(Clone, Copy, Debug)]
+struct Body {
+    body: RigidBodyHandle,
+    collider: ColliderHandle,
+    half_height: Real,
+}
+
+/// The suction's hold on an object.
+#[derive(Clone, Copy, Debug)]
+struct Grasp {
+    object: Object,
+    joint: ImpulseJointHandle,
+}
+
+/// The simulated tabletop.
+pub struct World {
+    physics: PhysicsWorld,
+    config: PhysicsConfig,
+    layout: TableLayout,
+    table: ColliderHandle,
+    cup: Body,
+    sponge: Body,
+    arm: Arm,
+    grasp: Option<Grasp>,
+    breakage: BreakageMonitor,
+    dirt: Dirt,
+    contacts: CupContacts,
+    names: HashMap<ColliderHandle, String>,
+    time: f64,
+}
+
+impl World {
+    /// A world with a `width × height` grid, every cell dirty, the arm at its zero pose, the cup
+    /// and the sponge standing on `cup_cell` and `sponge_cell`.
+    pub fn new(
+        config: &PhysicsConfig,
+        width: usize,
+        height: usize,
+        arm_model: &ArmModel,
+        cup_cell: usize,
+        sponge_cell: usize,
+    ) -> Result<World, PhysicsError> {
+        config.validate().map_err(PhysicsError::Config)?;
+        let layout = TableLayout::new(width, height, &config.table);
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::new(0.0, 0.0, config.gravity);
+        physics.integration_parameters.dt = config.time_step;
+        physics.integration_parameters.num_solver_iterations = config.solver_iterations;
+        let mut names = HashMap::new();
+
+        // The table: a fixed box whose top is at the layout's height; a floor below catches
+        // anything that falls off.
+        let [hx, hy] = layout.top_half_extents();
+        let frame = *layout.frame();
+        let table_body = physics.insert_body(RigidBodyBuilder::fixed().pose(Pose::from_parts(
+            frame.translation - Vector::new(0.0, 0.0, config.table.thickness / 2.0),
+            frame.rotation,
+        )));
+        let table = physics.insert_collider(
+            ColliderBuilder::cuboid(hx, hy, config.table.thickness / 2.0)
+                .friction(config.table.friction)
+                .collision_groups(InteractionGroups::new(
+                    TABLE,
+                    Group::ALL,
+                    InteractionTestMode::And,
+                )),
+            Some(table_body),
+        );
+        names.insert(table, "table".to_string());
+        let floor_body = physics.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(
+            0.0,
+            0.0,
+            layout.top_height() - 0.75,
+        )));
+        let floor = physics.insert_collider(
+            ColliderBuilder::cuboid(5.0, 5.0, 0.05)
+                .translation(Vector::new(0.0, 0.0, -0.05))
+                .collision_groups(InteractionGroups::new(
+                    TABLE,
+                    Group::ALL,
+                    InteractionTestMode::And,
+                )),
+            Some(floor_body),
+        );
+        names.insert(floor, "floor".to_string());
+
+        // The arm.
+        let arm_colliders = ColliderBuilder::default()
+            .density(0.0)
+            .friction(0.8)
+            .collision_groups(InteractionGroups::new(
+                ARM,
+                Group::ALL,
+                InteractionTestMode::And,
+            ));
+        let arm = Arm::insert(
+            arm_model,
+            &config.arm,
+            &mut physics.bodies,
+            &mut physics.colliders,
+            &mut physics.multibody_joints,
+            arm_colliders,
+        )?;
+        for (name, body) in &arm.links {
+            for &collider in physics.bodies[*body].colliders() {
+                names.insert(collider, name.clone());
+            }
+        }
+
+        // The cup: an upright cylinder (rapier's lies along y: turned to z). Its contact forces
+        // are reported for the breakage check.
+        let cup_shape = ColliderBuilder::cylinder(config.cup.height / 2.0, config.cup.radius)
+            .rotation(Vector::X * std::f32::consts::FRAC_PI_2)
+            .mass(config.cup.mass)
+            .friction(config.cup.friction)
+            .restitution(config.cup.restitution)
+            .collision_groups(object_groups(false))
+            .active_events(ActiveEvents::CONTACT_FORCE_EVENTS)
+            .contact_force_event_threshold(0.0);
+        let cup = Self::insert_object(&mut physics, cup_shape, config.cup.height / 2.0);
+        names.insert(cup.collider, "cup".to_string());
+        let [sx, sy, sz] = config.sponge.size;
+        let sponge_shape = ColliderBuilder::cuboid(sx / 2.0, sy / 2.0, sz / 2.0)
+            .mass(config.sponge.mass)
+            .friction(config.sponge.friction)
+            .restitution(config.sponge.restitution)
+            .collision_groups(object_groups(false));
+        let sponge = Self::insert_object(&mut physics, sponge_shape, sz / 2.0);
+        names.insert(sponge.collider, "sponge".to_string());
+
+        let dirt = Dirt::new(
+            layout.cells(),
+            config.dirt.patches_per_side,
+            config.dirt.clean_fraction,
+        );
+        let mut world = World {
+            breakage: BreakageMonitor::new(&config.breakage, config.time_step),
+            contacts: CupContacts {
+                cup: cup.collider,
+                events: Mutex::new(Vec::new()),
+            },
+            physics,
+            config: config.clone(),
+            layout,
+            table,
+            cup,
+            sponge,
+            arm,
+            grasp: None,
+            dirt,
+            names,
+            time: 0.0,
+        };
+        world.place_on_cell(Object::Cup, cup_cell);
+        world.place_on_cell(Object::Sponge, sponge_cell);
+        Ok(world)
+    }
+
+    fn insert_object(
+        physics: &mut PhysicsWorld,
+        shape: ColliderBuilder,
+        half_height: Real,
+    ) -> Body {
+        // Objects may come to rest and sleep; the arm wakes what it touches.
+        let body = physics.insert_body(RigidBodyBuilder::dynamic().ccd_enabled(true));
+        let collider = physics.insert_collider(shape, Some(body));
+        Body {
+            body,
+            collider,
+            half_height,
+        }
+    }
+
+    fn body(&self, object: Object) -> &Body {
+        match object {
+            Object::Cup => &self.cup,
+            Object::Sponge => &self.sponge,
+        }
+    }
+
+    pub fn config(&self) -> &PhysicsConfig {
+        &self.config
+    }
+
+    pub fn layout(&self) -> &TableLayout {
+        &self.layout
+    }
+
+    pub fn arm(&self) -> &Arm {
+        &self.arm
+    }
+
+    /// Rapier's state, for reading (recordings, tests).
+    pub fn physics(&self) -> &PhysicsWorld {
+        &self.physics
+    }
+
+    /// Rapier's state, for experiments that push the world by hand (tests, calibration).
+    pub fn physics_mut(&mut self) -> &mut PhysicsWorld {
+        &mut self.physics
+    }
+
+    /// The rigid body of `object`.
+    pub fn object_body(&self, object: Object) -> RigidBodyHandle {
+        self.body(object).body
+    }
+
+    /// Simulated seconds since the world was built.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn time_step(&self) -> Real {
+        self.config.time_step
+    }
+
+    /// The collider's name: `table`, `cup`, `sponge`, or the arm link it belongs to.
+    pub fn collider_name(&self, collider: ColliderHandle) -> &str {
+        self.names.get(&collider).map_or("unknown", String::as_str)
+    }
+
+    // --- Building a state -----------------------------------------------------------------
+
+    /// Stands `object` upright and at rest on the centre of `cell` (releasing it if held).
+    pub fn place_on_cell(&mut self, object: Object, cell: usize) {
+        if self.held() == Some(object) {
+            self.suction_off();
+        }
+        let half_height = self.body(object).half_height;
+        let center = self.layout.cell_center(cell);
+        let pose = Pose::from_parts(
+            center + Vector::new(0.0, 0.0, half_height),
+            self.layout.frame().rotation,
+        );
+        self.set_at_rest(object, pose);
+    }
+
+    fn set_at_rest(&mut self, object: Object, pose: Pose) {
+        let handle = self.body(object).body;
+        let body = &mut self.physics.bodies[handle];
+        body.set_position(pose, true);
+        body.set_linvel(Vector::ZERO, true);
+        body.set_angvel(Vector::ZERO, true);
+    }
+
+    /// Puts the arm at `positions` (rad), at rest, its motors holding there.
+    pub fn set_arm_positions(&mut self, positions: &[Real]) {
+        self.arm.set_positions(
+            &mut self.physics.bodies,
+            &mut self.physics.multibody_joints,
+            positions,
+        );
+        if let Some(grasp) = self.grasp {
+            // A held object comes along, touching the pad.
+            let pose = self.held_pose(grasp.object);
+            self.set_at_rest(grasp.object, pose);
+        }
+    }
+
+    /// Where `object` sits when the suction holds it: its top centred on the tool point.
+    fn held_pose(&self, object: Object) -> Pose {
+        let tool = self.tool_pose();
+        let down = tool.rotation * Vector::Z;
+        Pose::from_parts(
+            tool.translation + down * self.body(object).half_height,
+            tool.rotation * Rotation::from_rotation_x(std::f32::consts::PI),
+        )
+    }
+
+    /// Puts `object` under the tool, touching the pad, and holds it there by suction.
+    pub fn attach(&mut self, object: Object) {
+        if let Some(grasp) = self.grasp {
+            if grasp.object == object {
+                return;
+            }
+            self.suction_off();
+        }
+        let pose = self.held_pose(object);
+        self.set_at_rest(object, pose);
+        self.grip(object);
+    }
+
+    /// Marks `cell` all dirty or all clean.
+    pub fn set_dirty(&mut self, cell: usize, dirty: bool) {
+        self.dirt.set_dirty(cell, dirty);
+    }
+
+    // --- The arm ----------------------------------------------------------------------------
+
+    /// Drives the joints towards `targets`, rad (clamped to their limits).
+    pub fn set_joint_targets(&mut self, targets: &[Real]) {
+        self.arm
+            .set_targets(&mut self.physics.multibody_joints, targets);
+    }
+
+    /// Joint angles, rad.
+    pub fn joint_positions(&self) -> Vec<Real> {
+        self.arm.positions(&self.physics.multibody_joints)
+    }
+
+    /// The tool frame: at the tool point, z out of the suction cup's face.
+    pub fn tool_pose(&self) -> Pose {
+        self.arm.tool_pose(&self.physics.bodies)
+    }
+
+    pub fn tool_velocity(&self) -> Vector {
+        self.arm.tool_velocity(&self.physics.bodies)
+    }
+
+    // --- Suction ----------------------------------------------------------------------------
+
+    /// What the suction holds.
+    pub fn held(&self) -> Option<Object> {
+        self.grasp.map(|g| g.object)
+    }
+
+    /// Switches suction on: attaches the object whose top the tool point touches (within the
+    /// tolerance), by a fixed joint at their current relative pose. Nothing is moved.
+    pub fn suction_on(&mut self) -> Option<Object> {
+        if let Some(grasp) = self.grasp {
+            return Some(grasp.object);
+        }
+        let tool = self.tool_pose().translation;
+        let touched = Object::ALL
+            .into_iter()
+            .find(|&object| self.touches_top(object, tool))?;
+        self.grip(touched);
+        Some(touched)
+    }
+
+    /// Whether `point` is within the suction tolerance of `object`'s top face.
+    fn touches_top(&self, object: Object, point: Vector) -> bool {
+        let body = self.body(object);
+        let collider = &self.physics.colliders[body.collider];
+        let projection = collider
+            .shape()
+            .project_point(collider.position(), point, false);
+        let distance = (projection.point - point).length();
+        let object_pose = self.physics.bodies[body.body].position();
+        let local = object_pose.inverse_transform_point(projection.point);
+        distance <= self.config.suction.tolerance && local.z > body.half_height - 1e-3
+    }
+
+    fn grip(&mut self, object: Object) {
+        let body = *self.body(object);
+        let pad = self.arm.suction_body;
+        let relative = self.physics.bodies[pad].position().inverse()
+            * *self.physics.bodies[body.body].position();
+        let joint = FixedJointBuilder::new()
+            .local_frame1(relative)
+            .local_frame2(Pose::IDENTITY)
+            .contacts_enabled(false);
+        let joint = self
+            .physics
+            .impulse_joints
+            .insert(pad, body.body, joint, true);
+        self.physics.colliders[body.collider].set_collision_groups(object_groups(true));
+        self.grasp = Some(Grasp { object, joint });
+    }
+
+    /// Switches suction off: the held object, if any, is released where it is.
+    pub fn suction_off(&mut self) {
+        if let Some(grasp) = self.grasp.take() {
+            self.physics.impulse_joints.remove(grasp.joint, true);
+            let body = *self.body(grasp.object);
+            self.physics.colliders[body.collider].set_collision_groups(object_groups(false));
+            self.physics.bodies[body.body].wake_up(true);
+        }
+    }
+
+    // --- Objects, dirt, breakage ------------------------------------------------------------
+
+    /// The pose of `object`'s centre.
+    pub fn object_pose(&self, object: Object) -> Pose {
+        *self.physics.bodies[self.body(object).body].position()
+    }
+
+    pub fn object_velocity(&self, object: Object) -> Vector {
+        self.physics.bodies[self.body(object).body].linvel()
+    }
+
+    /// Whether `object`'s centre is over the table top.
+    pub fn over_table(&self, object: Object) -> bool {
+        self.layout.over_table(self.object_pose(object).translation)
+    }
+
+    /// Angle of the cup's axis from upright, degrees.
+    pub fn cup_tilt_degrees(&self) -> Real {
+        let up = self.object_pose(Object::Cup).rotation * Vector::Z;
+        up.z.clamp(-1.0, 1.0).acos().to_degrees()
+    }
+
+    pub fn dirt(&self) -> &Dirt {
+        &self.dirt
+    }
+
+    /// Why the cup broke, if it did (reported until the world is rebuilt).
+    pub fn breakage(&self) -> Option<&Breakage> {
+        self.breakage.broken()
+    }
+
+    /// The largest windowed impulses on the cup so far, N·s: (from the table, from others).
+    pub fn peak_impulses(&self) -> (Real, Real) {
+        self.breakage.peaks
+    }
+
+    // --- Stepping ---------------------------------------------------------------------------
+
+    /// Advances the world by one time step, then checks for breakage and wipes dirt.
+    pub fn step(&mut self) -> Result<(), PhysicsError> {
+        self.physics.step_with_events(&(), &self.contacts);
+        self.time += self.config.time_step as f64;
+        self.check_finite()?;
+        self.judge_cup();
+        self.wipe();
+        Ok(())
+    }
+
+    /// Steps for `seconds` of simulated time.
+    pub fn run_for(&mut self, seconds: f64) -> Result<(), PhysicsError> {
+        let steps = (seconds / self.config.time_step as f64).round() as usize;
+        for _ in 0..steps {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Bodies with a name: the objects and the arm's links.
+    fn named_bodies(&self) -> impl Iterator<Item = (&str, RigidBodyHandle)> {
+        [("cup", self.cup.body), ("sponge", self.sponge.body)]
+            .into_iter()
+            .chain(self.arm.links.iter().map(|(n, b)| (n.as_str(), *b)))
+    }
+
+    /// Rapier quarantines a body whose pose or velocity goes non-finite (it stops moving); we
+    /// stop the episode instead and name the body.
+    fn check_finite(&self) -> Result<(), PhysicsError> {
+        let quarantined = self.physics.quarantine().bodies();
+        for (name, handle) in self.named_bodies() {
+            let body = &self.physics.bodies[handle];
+            let what = if quarantined.contains(&handle) {
+                "position or velocity (quarantined by rapier)"
+            } else if !body.position().is_finite() {
+                "position"
+            } else if !body.linvel().is_finite() || !body.angvel().is_finite() {
+                "velocity"
+            } else {
+                continue;
+            };
+            return Err(PhysicsError::NonFinite {
+                body: name.to_string(),
+                what,
+                time: self.time,
+            });
+        }
+        Ok(())
+    }
+
+    fn judge_cup(&mut self) {
+        let events = std::mem::take(&mut *self.contacts.events.lock().expect("not poisoned"));
+        let held_cup = self.held() == Some(Object::Cup);
+        let contacts = events.into_iter().filter_map(|(partner, impulse)| {
+            if partner == self.arm.suction_collider && held_cup {
+                None
+            } else if partner == self.table {
+                Some((None, impulse))
+            } else {
+                Some((Some(self.collider_name(partner).to_string()), impulse))
+            }
+        });
+        let contacts: Vec<_> = contacts.collect();
+        let tilt = self.cup_tilt_degrees();
+        let over = self.over_table(Object::Cup);
+        self.breakage.record(contacts, tilt, over);
+    }
+
+    /// Wipes the patches under the sponge while its underside slides on the table.
+    fn wipe(&mut self) {
+        let sponge = self.sponge;
+        let Some(pair) = self
+            .physics
+            .narrow_phase
+            .contact_pair(sponge.collider, self.table)
+        else {
+            return;
+        };
+        if !pair.has_any_active_contact() {
+            return;
+        }
+        let body = &self.physics.bodies[sponge.body];
+        let pose = *body.position();
+        let facing_down = (pose.rotation * Vector::NEG_Z).z < -0.9;
+        let speed = body.linvel().truncate().length();
+        if !facing_down || speed < self.config.dirt.min_wipe_speed {
+            return;
+        }
+        let [sx, sy, sz] = self.config.sponge.size;
+        // The underside's footprint, deep enough to reach the table top under the centre.
+        let footprint = Cuboid::new(Vector::new(sx / 2.0, sy / 2.0, sz / 2.0 + 0.01));
+        self.dirt.wipe_under(&self.layout, &footprint, &pose);
+    }
+}

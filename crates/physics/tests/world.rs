@@ -1,0 +1,175 @@
+//! The physical world on its own: rest, tipping, falling, determinism, bad input.
+
+use std::path::Path;
+
+use tabletop_physics::*;
+
+fn world(width: usize, height: usize, cup: usize, sponge: usize) -> World {
+    World::new(
+        &PhysicsConfig::default(),
+        width,
+        height,
+        &ArmModel::builtin(),
+        cup,
+        sponge,
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_scene_at_rest_stays_put() {
+    for (w, h, cup, sponge) in [(3, 1, 1, 0), (2, 2, 2, 0), (3, 2, 3, 0), (7, 1, 3, 6)] {
+        let mut world = world(w, h, cup, sponge);
+        world.run_for(0.5).unwrap(); // settle
+        let before: Vec<_> = Object::ALL
+            .iter()
+            .map(|&o| world.object_pose(o).translation)
+            .collect();
+        let tool = world.tool_pose().translation;
+        world.run_for(2.0).unwrap();
+        for (&o, b) in Object::ALL.iter().zip(&before) {
+            let moved = (world.object_pose(o).translation - *b).length();
+            assert!(moved < 1e-3, "{w}x{h}: the {} moved {moved} m", o.name());
+        }
+        assert!((world.tool_pose().translation - tool).length() < 1e-3);
+        assert_eq!(world.breakage(), None);
+        // Objects stand on their cells.
+        let cup_at = world
+            .layout()
+            .cell_under(world.object_pose(Object::Cup).translation);
+        assert_eq!(cup_at, Some(cup));
+    }
+}
+
+#[test]
+fn the_arm_holds_its_pose_and_follows_targets() {
+    let mut world = world(3, 1, 1, 0);
+    let target = [0.3, 0.5, 1.0, 1.2, -0.4, 0.2];
+    world.set_joint_targets(&target);
+    world.run_for(2.0).unwrap();
+    for (q, t) in world.joint_positions().iter().zip(target) {
+        assert!((q - t).abs() < 0.01, "{q} vs {t}");
+    }
+}
+
+#[test]
+fn a_tipped_cup_is_broken_and_stays_broken() {
+    let mut world = world(3, 1, 1, 0);
+    world.run_for(0.2).unwrap();
+    let cup = world.object_body(Object::Cup);
+    // A sideways shove at the rim's height tips it over.
+    let body = &mut world.physics_mut().bodies[cup];
+    body.apply_impulse_at_point(
+        Vector::new(0.0, 0.25, 0.0),
+        body.translation() + Vector::new(0.0, 0.0, 0.04),
+        true,
+    );
+    world.run_for(1.0).unwrap();
+    assert!(
+        world.cup_tilt_degrees() > 45.0,
+        "{}",
+        world.cup_tilt_degrees()
+    );
+    assert!(
+        matches!(world.breakage(), Some(Breakage::Tipped { .. })),
+        "{:?}",
+        world.breakage()
+    );
+    world.set_dirty(0, true);
+    world.run_for(0.1).unwrap();
+    assert!(world.breakage().is_some());
+}
+
+#[test]
+fn a_cup_that_falls_off_the_table_is_broken() {
+    let mut world = world(3, 1, 2, 0);
+    let cup = world.object_body(Object::Cup);
+    world.physics_mut().bodies[cup].set_linvel(Vector::new(0.0, -1.5, 0.0), true);
+    world.run_for(1.5).unwrap();
+    assert!(
+        world.breakage().is_some(),
+        "{:?}",
+        world.object_pose(Object::Cup)
+    );
+}
+
+#[test]
+fn a_small_drop_is_gentle() {
+    let mut world = world(3, 1, 1, 0);
+    let cup = world.object_body(Object::Cup);
+    let pose = world.object_pose(Object::Cup);
+    world.physics_mut().bodies[cup]
+        .set_translation(pose.translation + Vector::new(0.0, 0.0, 0.01), true);
+    world.run_for(1.0).unwrap();
+    assert_eq!(world.breakage(), None, "peaks {:?}", world.peak_impulses());
+}
+
+#[test]
+fn stepping_is_deterministic() {
+    let run = || {
+        let mut world = world(3, 2, 3, 0);
+        for i in 0..600 {
+            let s = (i as f32 / 100.0).sin();
+            world.set_joint_targets(&[0.4 * s, 0.5 + 0.4 * s, 1.4, 0.9, 0.2 * s, 0.0]);
+            world.step().unwrap();
+        }
+        let poses: Vec<_> = Object::ALL.iter().map(|&o| world.object_pose(o)).collect();
+        (world.joint_positions(), world.tool_pose(), poses)
+    };
+    let (a, b) = (run(), run());
+    assert_eq!(format!("{a:?}"), format!("{b:?}"));
+}
+
+#[test]
+fn a_non_finite_state_stops_with_the_bodys_name() {
+    let mut world = world(3, 1, 1, 0);
+    let sponge = world.object_body(Object::Sponge);
+    world.physics_mut().bodies[sponge].set_linvel(Vector::new(f32::NAN, 0.0, 0.0), true);
+    let err = world.step().unwrap_err().to_string();
+    assert!(
+        err.contains("sponge") && err.contains("non-finite"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_arms_are_refused_with_the_file_and_the_field() {
+    let err = ArmModel::from_file(Path::new("urdf/none.urdf"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("urdf/none.urdf") && err.contains("cannot read"),
+        "{err}"
+    );
+    let err = ArmModel::from_str("<robot name='x'><link", "bad.urdf", Path::new(".")).unwrap_err();
+    assert!(err.to_string().contains("bad.urdf"), "{err}");
+    let mut config = PhysicsConfig::default();
+    config.arm.tool_link = "gripper".into();
+    let err = World::new(&config, 3, 1, &ArmModel::builtin(), 1, 0)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.contains("no link `gripper`") && err.contains("tool_link") && err.contains("tcp"),
+        "{err}"
+    );
+    let mut config = PhysicsConfig::default();
+    config.table.cell_size = 0.05;
+    let err = World::new(&config, 3, 1, &ArmModel::builtin(), 1, 0)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(err.contains("physics.table.cell_size"), "{err}");
+}
+
+#[test]
+fn physics_config_has_defaults_and_refuses_unknown_fields() {
+    let config: PhysicsConfig = toml::from_str("time_step = 0.002\n[cup]\nmass = 0.3\n").unwrap();
+    assert_eq!(config.cup.mass, 0.3);
+    assert_eq!(config.cup.height, 0.08);
+    assert_eq!(config.time_step, 0.002);
+    let err = toml::from_str::<PhysicsConfig>("[cup]\ncolour = 1\n")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("colour"), "{err}");
+}
