@@ -1,7 +1,10 @@
 <?xml version="1.0"?>
 <!-- tabletop_arm: a 6-joint arm of UR5e size written for tabletop. Zero pose: straight up.
-     Shoulder 0.2 m above the base plate, upper arm 0.425 m, forearm 0.39 m, then a pitch-roll-pitch
-     wrist (0.09 + 0.09 + 0.03 m) and a 4 cm suction cup whose face is the tool point `tcp`.
+     Shoulder 0.2 m above the base plate, upper arm 0.425 m, forearm 0.39 m, then a wrist of three
+     perpendicular axes as on UR arms (wrist 1 pitches like the shoulder and elbow, wrist 2 tilts the
+     hand sideways, wrist 3 rolls the tool about its own axis: 0.09 + 0.09 + 0.03 m), and a 4 cm
+     suction cup whose face is the tool point `tcp`. With the tool pointing down and wrist 2 at 0,
+     no two wrist axes line up, and wrist 3 alone sets the tool's yaw.
      Collision shapes are primitives; inertias are those of solid cylinders of the given mass.
      Masses follow the UR5e (20.6 kg in all). Joint efforts in N·m, velocities in rad/s. -->
 <robot name="tabletop_arm">
@@ -77,13 +80,13 @@
   <joint name="wrist_2_joint" type="revolute">
     <parent link="wrist_1_link"/><child link="wrist_2_link"/>
     <origin xyz="0 0 0.09" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
+    <axis xyz="1 0 0"/>
     <limit lower="-3.1416" upper="3.1416" effort="28" velocity="6.28"/>
   </joint>
   <joint name="wrist_3_joint" type="revolute">
     <parent link="wrist_2_link"/><child link="wrist_3_link"/>
     <origin xyz="0 0 0.09" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
+    <axis xyz="0 0 1"/>
     <limit lower="-3.1416" upper="3.1416" effort="28" velocity="6.28"/>
   </joint>
   <joint name="suction_joint" type="fixed">

@@ -221,6 +221,25 @@ impl Arm {
                         config.suction_link
                     ),
                 })?;
+        for (field, len) in [
+            ("ready_pose", config.ready_pose.len()),
+            ("posture", config.posture.len()),
+        ] {
+            if len != joints.len() {
+                return Err(PhysicsError::Urdf {
+                    source_name: model.source_name.clone(),
+                    message: format!(
+                        "physics.arm.{field} has {len} values, but the arm has {} driven joints ({}): give one per joint",
+                        joints.len(),
+                        joints
+                            .iter()
+                            .map(|j| j.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                });
+            }
+        }
         let mut arm = Arm {
             targets: vec![0.0; joints.len()],
             joints,

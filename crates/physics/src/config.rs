@@ -1,6 +1,7 @@
 //! The `[physics]` table of a scene file. Every field has a default, documented here; the
 //! defaults are the shipped arm on a table in front of it.
 
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, PI};
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
@@ -98,6 +99,15 @@ pub struct ArmConfig {
     pub motor_damping: f32,
     /// Force limit where the URDF gives no `effort`, N·m (default 150).
     pub default_max_force: f32,
+    /// Joint angles, rad, of the pose the arm starts from and that inverse kinematics tries
+    /// after the current joints (default: the shipped arm elbow up, the tool pointing down
+    /// 0.15 m above (0.45, 0, 0)). One value per driven joint.
+    pub ready_pose: Vec<f64>,
+    /// Per driven joint, the range `[lower, upper]` (rad) that inverse-kinematics solutions
+    /// keep to, inside the URDF's limits: it keeps the arm in one posture over the table
+    /// (default for the shipped arm: facing the table, elbow up, the hand not tilted sideways
+    /// by more than 60°).
+    pub posture: Vec<[f64; 2]>,
 }
 
 impl Default for ArmConfig {
@@ -111,6 +121,15 @@ impl Default for ArmConfig {
             motor_stiffness: 1.0e5,
             motor_damping: 632.0,
             default_max_force: 150.0,
+            ready_pose: vec![0.0, 0.286_065, 1.846_446, 1.009_082, 0.0, 0.0],
+            posture: vec![
+                [-FRAC_PI_2, FRAC_PI_2],
+                [-FRAC_PI_2, FRAC_PI_2],
+                [0.0, 2.8],
+                [-PI, PI],
+                [-FRAC_PI_3, FRAC_PI_3],
+                [-PI, PI],
+            ],
         }
     }
 }

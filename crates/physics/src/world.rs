@@ -201,6 +201,8 @@ impl World {
             names,
             time: 0.0,
         };
+        let ready: Vec<Real> = config.arm.ready_pose.iter().map(|&q| q as Real).collect();
+        world.set_arm_positions(&ready);
         world.place_on_cell(Object::Cup, cup_cell);
         world.place_on_cell(Object::Sponge, sponge_cell);
         Ok(world)
