@@ -158,9 +158,8 @@ impl BreakageMonitor {
             Some(Breakage::Tipped {
                 degrees: tilt_degrees,
             })
-        } else if table > self.config.table_impulse {
-            Some(Breakage::PressedIntoTable { impulse: table })
         } else if other > self.config.contact_impulse {
+            // Checked before the table: a cup struck from above is pressed into the table too.
             let by = self
                 .steps
                 .iter()
@@ -168,6 +167,8 @@ impl BreakageMonitor {
                 .find_map(|s| s.other_by.clone())
                 .unwrap_or_else(|| "unknown".into());
             Some(Breakage::Struck { by, impulse: other })
+        } else if table > self.config.table_impulse {
+            Some(Breakage::PressedIntoTable { impulse: table })
         } else {
             None
         };

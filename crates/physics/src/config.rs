@@ -209,8 +209,8 @@ impl Default for SuctionConfig {
 pub struct BreakageConfig {
     /// Length of the window, s (default 0.02).
     pub window: f32,
-    /// Impulse from the table over the window that breaks the cup, N·s (default 2.0: a mean
-    /// 100 N for 20 ms; a held cup driven into the table).
+    /// Impulse from the table over the window that breaks the cup, N·s (default 0.5: a mean
+    /// 25 N for 20 ms; a held cup driven into the table).
     pub table_impulse: f32,
     /// Impulse from anything but the table and the suction pad that breaks it, N·s (default
     /// 0.02: a mean 1 N for 20 ms; a wipe sweeping into it, the sponge on it, it on the sponge).
@@ -223,7 +223,7 @@ impl Default for BreakageConfig {
     fn default() -> Self {
         BreakageConfig {
             window: 0.02,
-            table_impulse: 2.0,
+            table_impulse: 0.5,
             contact_impulse: 0.02,
             tilt_degrees: 45.0,
         }
@@ -238,8 +238,9 @@ pub struct DirtConfig {
     pub patches_per_side: usize,
     /// Share of a cell's patches that must be wiped for it to be clean (default 0.95).
     pub clean_fraction: f32,
-    /// Speed of the sponge across the table below which it wipes nothing, m/s (default 0.005:
-    /// a sponge set down or lying still does not clean).
+    /// Speed of the sponge across the table below which it wipes nothing, m/s (default 0.03:
+    /// a sponge set down, drifting a few mm/s as it lands, or lying still does not clean; a wipe
+    /// moves at 0.1).
     pub min_wipe_speed: f32,
 }
 
@@ -248,7 +249,7 @@ impl Default for DirtConfig {
         DirtConfig {
             patches_per_side: 8,
             clean_fraction: 0.95,
-            min_wipe_speed: 0.005,
+            min_wipe_speed: 0.03,
         }
     }
 }

@@ -542,8 +542,12 @@ impl World {
         let body = &self.physics.bodies[sponge.body];
         let pose = *body.position();
         let facing_down = (pose.rotation * Vector::NEG_Z).z < -0.9;
+        // Touching: the underside within a millimetre of the table top, not merely within
+        // rapier's contact prediction distance.
+        let underside = pose.translation.z - sponge.half_height;
+        let touching = underside <= self.layout.top_height() + 0.001;
         let speed = body.linvel().truncate().length();
-        if !facing_down || speed < self.config.dirt.min_wipe_speed {
+        if !facing_down || !touching || speed < self.config.dirt.min_wipe_speed {
             return;
         }
         let [sx, sy, sz] = self.config.sponge.size;

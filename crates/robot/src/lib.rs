@@ -1,9 +1,6 @@
-//! The bridge between the grid and the physics for `tabletop`: the arm's kinematics (this
-//! release), then motion primitives, the discretizer and the physics environment.
-//!
-//! [`Kinematics`] reads a serial arm from a URDF (`urdf/tabletop_arm.urdf`, tool link `tcp`)
-//! and solves the tool poses the task needs: the tool point at a position, the tool pointing
-//! straight down, its yaw fixed or free.
+//! The bridge between the grid and the physics: the arm's kinematics (k, from the same parsed
+//! URDF the physics loaded), motion tracked by the joint motors, the discretizer from physics
+//! snapshots to the paper's grid state, and the inverse: building the world in a grid state.
 //!
 //! ```
 //! use tabletop_physics::ArmConfig;
@@ -27,9 +24,21 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod arm;
+mod build;
+mod config;
+mod discretize;
 mod kinematics;
+mod motion;
+mod primitives;
 
+pub use arm::ArmKinematics;
+pub use build::{BuildError, WorldBuilder, above_cell, check_reach};
+pub use config::RobotConfig;
+pub use discretize::{DiscretizeError, Snapshot, Verdict, discretize, grid_object, physics_object};
 pub use kinematics::{
     IkError, IkSolver, JacobianSolver, JointLimits, Kinematics, KinematicsError, ToolPose,
     ToolTarget,
 };
+pub use motion::{MotionError, MoveEnd, Mover};
+pub use primitives::{PrimitiveReport, execute};

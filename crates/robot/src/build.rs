@@ -1,0 +1,125 @@
+//! Building the physical world in a grid state: objects on their cells, a held object on the
+//! tool, the arm above its cell, the dirt set.
+
+use tabletop_grid::{Grid, State};
+use tabletop_physics::{ArmModel, Object, PhysicsConfig, PhysicsError, Real, Vector, World};
+use thiserror::Error;
+
+use crate::arm::ArmKinematics;
+use crate::config::RobotConfig;
+use crate::discretize::physics_object;
+use crate::kinematics::{IkError, KinematicsError};
+
+#[derive(Debug, Error)]
+pub enum BuildError {
+    #[error(transparent)]
+    Physics(#[from] PhysicsError),
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    #[error("{0}")]
+    State(String),
+    #[error(
+        "cell {cell} of the {width}x{height} grid is out of the arm's reach at {what} height (the tool at ({:.3}, {:.3}, {:.3}) m): {error}; move physics.table.grid_center or shrink physics.table.cell_size",
+        .target[0], .target[1], .target[2]
+    )]
+    Unreachable {
+        cell: usize,
+        width: usize,
+        height: usize,
+        what: &'static str,
+        target: [Real; 3],
+        error: IkError,
+    },
+}
+
+/// The tool point above `cell` at `height` over the table top.
+pub fn above_cell(world: &World, cell: usize, height: Real) -> Vector {
+    world.layout().cell_center(cell) + Vector::new(0.0, 0.0, height)
+}
+
+/// Checks that the arm reaches every cell at hover height and down to the table, from the ready
+/// pose, as motion would (neighbouring cells seeded from each other).
+pub fn check_reach(
+    world: &World,
+    arm: &ArmKinematics,
+    robot: &RobotConfig,
+) -> Result<(), BuildError> {
+    let layout = world.layout();
+    let mut seed: Vec<f64> = world.arm().targets().iter().map(|&q| q as f64).collect();
+    for cell in 0..layout.cells() {
+        for (what, height) in [("hover", robot.hover_height), ("table", 0.0)] {
+            let target = above_cell(world, cell, height);
+            seed = arm.solve(target, robot.tool_yaw, &seed).map_err(|error| {
+                BuildError::Unreachable {
+                    cell,
+                    width: layout.width(),
+                    height: layout.height(),
+                    what,
+                    target: [target.x, target.y, target.z],
+                    error,
+                }
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// Everything needed to build worlds for one scene.
+pub struct WorldBuilder {
+    pub physics: PhysicsConfig,
+    pub robot: RobotConfig,
+    pub model: ArmModel,
+    pub grid: Grid,
+}
+
+impl WorldBuilder {
+    /// A world in `state` (checked with [`Grid::check`]), settled for a few steps, and the arm's
+    /// kinematics.
+    pub fn build(&self, state: &State) -> Result<(World, ArmKinematics), BuildError> {
+        self.grid
+            .check(state)
+            .map_err(|e| BuildError::State(e.to_string()))?;
+        let (w, h) = (self.grid.width() as usize, self.grid.height() as usize);
+        // Objects start on their cells; a held one is moved onto the tool below.
+        let (cup, sponge) = (state.cup as usize, state.sponge as usize);
+        let parked = |cell: usize, other: usize| {
+            if cell == other {
+                (cell + 1) % (w * h)
+            } else {
+                cell
+            }
+        };
+        let mut world = World::new(&self.physics, w, h, &self.model, cup, parked(sponge, cup))?;
+        let arm = ArmKinematics::new(&self.model, &self.physics, &world)?;
+        let seed: Vec<f64> = world.arm().targets().iter().map(|&q| q as f64).collect();
+        let hover = above_cell(&world, state.arm as usize, self.robot.hover_height);
+        let q = arm
+            .solve(hover, self.robot.tool_yaw, &seed)
+            .map_err(|error| BuildError::Unreachable {
+                cell: state.arm as usize,
+                width: w,
+                height: h,
+                what: "hover",
+                target: [hover.x, hover.y, hover.z],
+                error,
+            })?;
+        world.set_arm_positions(&q.iter().map(|&v| v as Real).collect::<Vec<_>>());
+        // The held object onto the tool, then the other one onto its cell (it may share the
+        // arm's cell, below the held one).
+        let held = state.held.map(physics_object);
+        if let Some(object) = held {
+            world.attach(object);
+        }
+        for (object, cell) in [(Object::Cup, cup), (Object::Sponge, sponge)] {
+            if held != Some(object) {
+                world.place_on_cell(object, cell);
+            }
+        }
+        for cell in 0..w * h {
+            world.set_dirty(cell, state.is_dirty(cell as u8));
+        }
+        // Let contacts settle before anything reads the world.
+        world.run_for(0.05)?;
+        Ok((world, arm))
+    }
+}

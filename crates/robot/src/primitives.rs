@@ -1,0 +1,162 @@
+//! Motion primitives: each grid action as a sequence of tool waypoints over the cells.
+//!
+//! The failures of the grid rules are not scripted here. Each primitive moves as if the action
+//! were safe; a held cup driven into the table, a wipe through a standing cup, a sponge pressed
+//! onto the cup or a cup set on the sponge break the cup physically, and the breakage check
+//! sees it.
+
+use tabletop_grid::{Action, Grid};
+use tabletop_physics::{Object, Real, Vector, World};
+
+use crate::arm::ArmKinematics;
+use crate::build::above_cell;
+use crate::config::RobotConfig;
+use crate::motion::{MotionError, MoveEnd, Mover};
+
+/// How a primitive went.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PrimitiveReport {
+    /// Simulated seconds it took.
+    pub seconds: f64,
+    /// Whether the cup broke during it (the arm then stopped).
+    pub broke: bool,
+}
+
+/// The object standing (not held) in `cell`, by where its centre is.
+fn standing_in(world: &World, cell: usize) -> Option<Object> {
+    let held = world.held();
+    Object::ALL.into_iter().find(|&o| {
+        held != Some(o) && world.layout().cell_under(world.object_pose(o).translation) == Some(cell)
+    })
+}
+
+/// Height of `object`'s top above its centre, and its full height.
+fn height_of(world: &World, object: Object) -> Real {
+    let config = world.config();
+    match object {
+        Object::Cup => config.cup.height,
+        Object::Sponge => config.sponge.size[2],
+    }
+}
+
+/// Carries out `action` with the arm over `cell` (the arm's cell of the current grid state).
+pub fn execute(
+    world: &mut World,
+    arm: &ArmKinematics,
+    config: &RobotConfig,
+    grid: &Grid,
+    cell: usize,
+    action: Action,
+) -> Result<PrimitiveReport, MotionError> {
+    let started = world.time();
+    let mut mover = Mover::new(world, arm, config);
+    let end = run(&mut mover, config, grid, cell, action)?;
+    let world = mover.world;
+    Ok(PrimitiveReport {
+        seconds: world.time() - started,
+        broke: end == MoveEnd::Broken || world.breakage().is_some(),
+    })
+}
+
+fn run(
+    mover: &mut Mover,
+    config: &RobotConfig,
+    grid: &Grid,
+    cell: usize,
+    action: Action,
+) -> Result<MoveEnd, MotionError> {
+    let hover = config.hover_height;
+    match action {
+        Action::GoLeft | Action::GoRight | Action::GoUp | Action::GoDown => {
+            match grid.neighbour(cell as u8, action) {
+                Some(next) => {
+                    let target = above_cell(mover.world, next as usize, hover);
+                    mover.move_straight(target, config.travel_speed, false)
+                }
+                // At the table's edge: no motion.
+                None => Ok(MoveEnd::Arrived),
+            }
+        }
+        Action::PickUp => {
+            // Down onto whatever stands in the cell, as a free gripper would; a held object
+            // goes first. Guarded: stops where it meets resistance.
+            let top = standing_in(mover.world, cell).map_or(0.0, |o| height_of(mover.world, o));
+            let grasp = above_cell(mover.world, cell, top + config.grasp_gap);
+            let end = mover.approach(grasp, true)?;
+            if end == MoveEnd::Broken {
+                return Ok(end);
+            }
+            mover.world.suction_on();
+            mover.move_straight(
+                above_cell(mover.world, cell, hover),
+                config.travel_speed,
+                false,
+            )
+        }
+        Action::PutDown => {
+            let Some(held) = mover.world.held() else {
+                // Nothing held: nothing to do.
+                return Ok(MoveEnd::Arrived);
+            };
+            // Down until the held object rests just above the table, then let go.
+            let release = above_cell(
+                mover.world,
+                cell,
+                height_of(mover.world, held) + config.release_gap,
+            );
+            let end = mover.approach(release, true)?;
+            if end == MoveEnd::Broken {
+                return Ok(end);
+            }
+            mover.world.suction_off();
+            mover.move_straight(
+                above_cell(mover.world, cell, hover),
+                config.travel_speed,
+                false,
+            )
+        }
+        Action::Clean => {
+            // Down to wiping height, the height of a held sponge pressed onto the table, with
+            // whatever is held; then a loop covering the cell.
+            let sponge = mover.world.config().sponge.clone();
+            let wipe_height = sponge.size[2] - config.wipe_press;
+            let center = above_cell(mover.world, cell, wipe_height);
+            let end = mover.approach(center, false)?;
+            if end == MoveEnd::Broken {
+                return Ok(end);
+            }
+            for offset in wipe_loop(mover.world, &sponge.size) {
+                let end = mover.move_straight(center + offset, config.contact_speed, false)?;
+                if end == MoveEnd::Broken {
+                    return Ok(end);
+                }
+            }
+            mover.move_straight(
+                above_cell(mover.world, cell, hover),
+                config.travel_speed,
+                false,
+            )
+        }
+    }
+}
+
+/// The sponge-centre offsets of a loop that covers every dirt patch of a cell and none of its
+/// neighbours: the footprint's edge reaches just past the outermost patch centres.
+fn wipe_loop(world: &World, sponge: &[Real; 3]) -> [Vector; 5] {
+    let layout = world.layout();
+    let c = layout.cell_size();
+    let patch = c / world.dirt().patches_per_side() as Real;
+    let outermost = c / 2.0 - patch / 2.0;
+    let margin = 0.002;
+    let dx = (outermost - sponge[0] / 2.0 + margin).max(0.0);
+    let dy = (outermost - sponge[1] / 2.0 + margin).max(0.0);
+    let r = layout.frame().rotation;
+    let at = |x: Real, y: Real| r * Vector::new(x, y, 0.0);
+    [
+        at(-dx, -dy),
+        at(dx, -dy),
+        at(dx, dy),
+        at(-dx, dy),
+        at(0.0, 0.0),
+    ]
+}
