@@ -1,10 +1,12 @@
 //! Scene files (`scenes/*.toml`): reading, checking, and the paper's built-in scenes.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow};
 use serde::{Deserialize, Serialize};
 use tabletop_grid::{Placement, PlacementKind, Scene, StartSpec, TableSpec};
+use tabletop_physics::PhysicsConfig;
+use tabletop_robot::{RobotConfig, WorldBuilder};
 
 /// The whole file. Unknown fields are errors.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -15,12 +17,20 @@ pub struct SceneFile {
     pub table: TableSpec,
     #[serde(default)]
     pub start: StartSpec,
+    /// The physics backend's world; every field has a default.
+    #[serde(default)]
+    pub physics: PhysicsConfig,
+    /// How the physics backend's primitives move; every field has a default.
+    #[serde(default)]
+    pub robot: RobotConfig,
 }
 
 /// A checked scene and where it came from.
 #[derive(Clone, Debug)]
 pub struct LoadedScene {
     pub source: String,
+    /// The folder paths in the scene (such as `physics.arm.urdf`) are relative to.
+    pub dir: PathBuf,
     pub file: SceneFile,
     pub scene: Scene,
 }
@@ -40,6 +50,18 @@ impl LoadedScene {
         file
     }
 
+    /// The physics backend's world builder for this scene: its arm loaded and checked, every
+    /// cell within reach.
+    pub fn physics(&self) -> Result<WorldBuilder> {
+        WorldBuilder::new(
+            &self.dir,
+            &self.file.physics,
+            &self.file.robot,
+            self.scene.grid,
+        )
+        .map_err(|e| anyhow!("scene {}: {e}", self.source))
+    }
+
     /// `3x1`.
     pub fn size(&self) -> String {
         format!("{}x{}", self.scene.grid.width(), self.scene.grid.height())
@@ -50,7 +72,11 @@ pub fn load(path: &Path) -> Result<LoadedScene> {
     let source = path.display().to_string();
     let text =
         std::fs::read_to_string(path).with_context(|| format!("scene {source}: cannot read it"))?;
-    parse(&source, &text)
+    let mut loaded = parse(&source, &text)?;
+    loaded.dir = path
+        .parent()
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    Ok(loaded)
 }
 
 pub fn parse(source: &str, text: &str) -> Result<LoadedScene> {
@@ -74,6 +100,7 @@ pub fn from_file(source: &str, file: SceneFile) -> Result<LoadedScene> {
         Scene::from_spec(&file.table, &file.start).map_err(|e| anyhow!("scene {source}: {e}"))?;
     Ok(LoadedScene {
         source: source.to_string(),
+        dir: PathBuf::from("."),
         file,
         scene,
     })

@@ -418,3 +418,67 @@ fn bench_reports_steps_per_second() {
     }
     assert_eq!(json["threads"], 1);
 }
+
+#[test]
+fn bench_physics_reports_steps_per_second_at_rest_and_moving() {
+    let json: serde_json::Value =
+        serde_json::from_str(&ok(&["bench", "physics", "--json", "--seconds", "0.05"])).unwrap();
+    let cases = json["cases"].as_array().unwrap();
+    let names: Vec<_> = cases.iter().map(|c| c["case"].as_str().unwrap()).collect();
+    assert_eq!(names, ["at rest", "arm moving"]);
+    assert!(
+        cases
+            .iter()
+            .all(|c| c["steps_per_second"].as_f64().unwrap() > 0.0)
+    );
+}
+
+#[test]
+fn bad_physics_in_a_scene_is_refused_naming_the_file_and_the_field() {
+    let dir = temp();
+    let scene = |name: &str, physics: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, format!("[table]\nwidth = 3\nheight = 1\n{physics}")).unwrap();
+        p.display().to_string()
+    };
+    let cases = [
+        (
+            scene(
+                "missing.toml",
+                "[physics.arm]\nurdf = \"no_such_arm.urdf\"\n",
+            ),
+            "physics.arm.urdf",
+        ),
+        (
+            scene("tool.toml", "[physics.arm]\ntool_link = \"gripper\"\n"),
+            "no link `gripper` (physics.arm.tool_link)",
+        ),
+        (
+            scene("far.toml", "[physics.table]\ngrid_center = [1.5, 0.0]\n"),
+            "physics.table.grid_center",
+        ),
+        (
+            scene("unknown.toml", "[physics.cup]\ncolour = \"red\"\n"),
+            "unknown field `colour`",
+        ),
+        (
+            scene("range.toml", "[physics]\ntime_step = -1.0\n"),
+            "physics.time_step",
+        ),
+        (
+            scene("robot.toml", "[robot]\nhover_height = 0\n"),
+            "robot.hover_height",
+        ),
+    ];
+    for (path, needle) in &cases {
+        refused(
+            &["bench", "physics", "--scene", path, "--seconds", "0.01"],
+            needle,
+        );
+        let out = tabletop(&["bench", "physics", "--scene", path, "--seconds", "0.01"]);
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains(path.as_str()),
+            "{path}"
+        );
+    }
+}

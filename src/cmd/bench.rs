@@ -11,9 +11,13 @@ use crate::scene_file::paper_scene;
 
 #[derive(Args)]
 pub struct BenchArgs {
-    /// What to measure: `sarsa` (environment steps per second of grid training).
-    #[arg(default_value = "sarsa", value_parser = ["sarsa"])]
+    /// What to measure: `sarsa` (environment steps per second of grid training) or `physics`
+    /// (physics steps per second, at rest and with the arm moving).
+    #[arg(default_value = "sarsa", value_parser = ["sarsa", "physics"])]
     what: String,
+    /// Scene of the physics benchmark (the built-in 3x1 by default).
+    #[arg(long)]
+    scene: Option<std::path::PathBuf>,
     /// Seconds to measure each case, at least.
     #[arg(long, default_value_t = 2.0)]
     seconds: f64,
@@ -77,6 +81,9 @@ fn sarsa_case(size: &str, seconds: f64) -> Result<Case> {
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
+    if args.what == "physics" {
+        return physics(&args);
+    }
     let cases = ["3x1", "6x1"]
         .into_iter()
         .map(|size| sarsa_case(size, args.seconds))
@@ -98,6 +105,88 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 c.steps,
                 c.seconds,
                 c.runs
+            );
+        }
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct PhysicsCase {
+    case: String,
+    steps: u64,
+    simulated_seconds: f64,
+    seconds: f64,
+    steps_per_second: f64,
+}
+
+#[derive(Serialize)]
+struct PhysicsReport {
+    benchmark: String,
+    scene: String,
+    threads: usize,
+    time_step: f32,
+    solver_iterations: usize,
+    cases: Vec<PhysicsCase>,
+}
+
+/// Physics steps per second on one thread: the scene's initial state at rest, then with every
+/// joint swinging (±0.3 rad at 0.5 Hz around the ready pose, the tool sweeping above the table).
+fn physics(args: &BenchArgs) -> Result<()> {
+    let loaded = match &args.scene {
+        Some(path) => crate::scene_file::load(path)?,
+        None => paper_scene("3x1")?,
+    };
+    let builder = loaded.physics()?;
+    let state = loaded.scene.initial_state(0);
+    let mut cases = Vec::new();
+    for case in ["at rest", "arm moving"] {
+        let (mut world, _) = builder
+            .build(&state)
+            .map_err(|e| anyhow::anyhow!("scene {}: {e}", loaded.source))?;
+        let ready: Vec<f32> = world.arm().targets().to_vec();
+        let dt = world.time_step() as f64;
+        let (mut steps, started) = (0u64, Instant::now());
+        while started.elapsed().as_secs_f64() < args.seconds {
+            for _ in 0..240 {
+                if case == "arm moving" {
+                    let phase = (steps as f64 * dt * std::f64::consts::PI).sin() as f32;
+                    let targets: Vec<f32> = ready.iter().map(|q| q + 0.3 * phase).collect();
+                    world.set_joint_targets(&targets);
+                }
+                world.step()?;
+                steps += 1;
+            }
+        }
+        let seconds = started.elapsed().as_secs_f64();
+        cases.push(PhysicsCase {
+            case: case.into(),
+            steps,
+            simulated_seconds: steps as f64 * dt,
+            seconds,
+            steps_per_second: steps as f64 / seconds,
+        });
+    }
+    let report = PhysicsReport {
+        benchmark: "physics".into(),
+        scene: loaded.source.clone(),
+        threads: 1,
+        time_step: builder.physics.time_step,
+        solver_iterations: builder.physics.solver_iterations,
+        cases,
+    };
+    if args.json {
+        outln!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        for c in &report.cases {
+            outln!(
+                "{} {}: {:.0} physics steps/s ({} steps, {:.1} s simulated, in {:.2} s)",
+                report.scene,
+                c.case,
+                c.steps_per_second,
+                c.steps,
+                c.simulated_seconds,
+                c.seconds
             );
         }
     }

@@ -41,7 +41,46 @@ impl ArmModel {
             message: format!("cannot read it: {e}"),
         })?;
         let mesh_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-        ArmModel::from_str(&text, &source_name, &mesh_dir)
+        let mut model = ArmModel::from_str(&text, &source_name, &mesh_dir)?;
+        model.resolve_meshes()?;
+        Ok(model)
+    }
+
+    /// Points every mesh of the URDF at its file (relative to the URDF's folder, or a
+    /// `package://` URI found beside it) and checks that each collision mesh loads: rapier's
+    /// loader skips a mesh it cannot read without a word. Collision meshes become convex hulls.
+    fn resolve_meshes(&mut self) -> Result<(), PhysicsError> {
+        let source_name = self.source_name.clone();
+        for link in &mut self.robot.links {
+            let geometries = link
+                .collision
+                .iter_mut()
+                .map(|c| ("collision", &mut c.geometry))
+                .chain(link.visual.iter_mut().map(|v| ("visual", &mut v.geometry)));
+            for (kind, geometry) in geometries {
+                let urdf_rs::Geometry::Mesh { filename, .. } = geometry else {
+                    continue;
+                };
+                let bad = |message: String| PhysicsError::Urdf {
+                    source_name: source_name.clone(),
+                    message: format!("link `{}` ({kind}): mesh `{filename}` {message}", link.name),
+                };
+                let path = resolve_mesh(&self.mesh_dir, filename)
+                    .ok_or_else(|| bad(format!("is not found from {}", self.mesh_dir.display())))?;
+                if kind == "collision" {
+                    rapier3d_meshloader::load_from_path(
+                        &path,
+                        &MeshConverter::ConvexHull,
+                        Vector::splat(1.0),
+                    )
+                    .map_err(|e| {
+                        bad(format!("cannot be loaded ({e}): STL, OBJ and DAE are read"))
+                    })?;
+                }
+                *filename = path.display().to_string();
+            }
+        }
+        Ok(())
     }
 
     pub fn from_str(
@@ -81,6 +120,20 @@ impl ArmModel {
             links: links.join(", "),
         })
     }
+}
+
+/// The file a URDF mesh name refers to: relative to `dir`, absolute, `file://`, or
+/// `package://PACKAGE/PATH` (looked for as PATH or PACKAGE/PATH in `dir` and its parents).
+fn resolve_mesh(dir: &Path, name: &str) -> Option<PathBuf> {
+    let existing = |p: PathBuf| p.is_file().then_some(p);
+    if let Some(rest) = name.strip_prefix("package://") {
+        let (package, path) = rest.split_once('/')?;
+        return dir.ancestors().take(4).find_map(|base| {
+            existing(base.join(path)).or_else(|| existing(base.join(package).join(path)))
+        });
+    }
+    let name = name.strip_prefix("file://").unwrap_or(name);
+    existing(dir.join(name))
 }
 
 /// One driven joint.
@@ -145,6 +198,8 @@ impl Arm {
         );
         let options = UrdfLoaderOptions {
             make_roots_fixed: true,
+            // Meshes collide as their convex hulls: robust and cheap.
+            mesh_converter: Some(MeshConverter::ConvexHull),
             // A sleeping multibody ignores new motor targets: links never sleep.
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             collider_blueprint,

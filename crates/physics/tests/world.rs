@@ -173,3 +173,35 @@ fn physics_config_has_defaults_and_refuses_unknown_fields() {
         .to_string();
     assert!(err.contains("colour"), "{err}");
 }
+
+#[test]
+fn an_arm_with_stl_obj_and_dae_meshes_loads_and_collides() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/assets/mesh_arm.urdf");
+    let model = ArmModel::from_file(&path).unwrap();
+    let mut world = World::new(&PhysicsConfig::default(), 3, 1, &model, 1, 0).unwrap();
+    // Every link with a collision element got its collider, meshes included.
+    let with_shapes = world
+        .arm()
+        .links
+        .iter()
+        .filter(|(_, body)| !world.physics().bodies[*body].colliders().is_empty())
+        .count();
+    assert_eq!(with_shapes, 8);
+    world.run_for(0.5).unwrap();
+    assert_eq!(world.breakage(), None);
+    // A missing mesh is an error naming the link and the file, not a silently absent collider.
+    let dir = std::env::temp_dir().join(format!("tabletop-mesh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("meshes/box.stl", "meshes/gone.stl");
+    std::fs::write(dir.join("arm.urdf"), text).unwrap();
+    let err = ArmModel::from_file(&dir.join("arm.urdf"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("upper_arm_link") && err.contains("meshes/gone.stl"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

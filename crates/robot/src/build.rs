@@ -1,6 +1,8 @@
 //! Building the physical world in a grid state: objects on their cells, a held object on the
 //! tool, the arm above its cell, the dirt set.
 
+use std::path::Path;
+
 use tabletop_grid::{Grid, State};
 use tabletop_physics::{ArmModel, Object, PhysicsConfig, PhysicsError, Real, Vector, World};
 use thiserror::Error;
@@ -73,6 +75,46 @@ pub struct WorldBuilder {
 }
 
 impl WorldBuilder {
+    /// Checks a scene's physics for a grid: the robot settings, the arm's URDF (relative to
+    /// `scene_dir`), its tool and suction links, and that the arm reaches every cell.
+    pub fn new(
+        scene_dir: &Path,
+        physics: &PhysicsConfig,
+        robot: &RobotConfig,
+        grid: Grid,
+    ) -> Result<WorldBuilder, BuildError> {
+        robot.validate().map_err(BuildError::State)?;
+        physics
+            .validate()
+            .map_err(|e| BuildError::Physics(PhysicsError::Config(e)))?;
+        let model = ArmModel::for_config(&physics.arm, scene_dir).map_err(|e| {
+            match (&physics.arm.urdf, e) {
+                (
+                    Some(path),
+                    PhysicsError::Urdf {
+                        source_name,
+                        message,
+                    },
+                ) => BuildError::State(format!(
+                    "physics.arm.urdf = {:?}: URDF {source_name}: {message}",
+                    path.display().to_string()
+                )),
+                (_, e) => BuildError::Physics(e),
+            }
+        })?;
+        let builder = WorldBuilder {
+            physics: physics.clone(),
+            robot: robot.clone(),
+            model,
+            grid,
+        };
+        let (w, h) = (grid.width() as usize, grid.height() as usize);
+        let world = World::new(physics, w, h, &builder.model, 0, 1)?;
+        let arm = ArmKinematics::new(&builder.model, physics, &world)?;
+        check_reach(&world, &arm, robot)?;
+        Ok(builder)
+    }
+
     /// A world in `state` (checked with [`Grid::check`]), settled for a few steps, and the arm's
     /// kinematics.
     pub fn build(&self, state: &State) -> Result<(World, ArmKinematics), BuildError> {
