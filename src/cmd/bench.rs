@@ -34,7 +34,10 @@ struct Case {
     episodes: u64,
     steps: u64,
     seconds: f64,
+    /// Median over runs.
     steps_per_second: f64,
+    mean_steps_per_second: f64,
+    best_steps_per_second: f64,
 }
 
 #[derive(Serialize)]
@@ -46,11 +49,12 @@ struct BenchReport {
 
 /// Whole paper runs (1000 episodes × 100 steps, fresh Q-table, oracle affordances, Algorithm 2)
 /// back to back until `seconds` pass: the step count covers rules, affordance queries, action
-/// selection and updates.
+/// selection and updates. Each run is timed on its own; the rate reported is the median over
+/// runs (robust to the machine's other load), beside the overall mean and the best run.
 fn sarsa_case(size: &str, seconds: f64) -> Result<Case> {
     let scene = paper_scene(size)?.scene;
     let method = Method::oracle(0.9, Mode::Explore);
-    let (mut runs, mut episodes, mut steps) = (0u32, 0u64, 0u64);
+    let (mut episodes, mut steps, mut rates) = (0u64, 0u64, Vec::new());
     let started = Instant::now();
     while started.elapsed().as_secs_f64() < seconds {
         let spec = RunSpec {
@@ -59,24 +63,30 @@ fn sarsa_case(size: &str, seconds: f64) -> Result<Case> {
             sarsa: SarsaConfig::default(),
             episodes: 1000,
             max_steps: 100,
-            seed: runs as u64,
+            seed: rates.len() as u64,
             eval_episodes: 0,
             dense_budget: DEFAULT_DENSE_BUDGET,
         };
+        let run_started = Instant::now();
         let result = spec.run();
-        runs += 1;
+        let run_seconds = run_started.elapsed().as_secs_f64();
+        let run_steps: u64 = result.records.iter().map(|r| r.steps as u64).sum();
+        rates.push(run_steps as f64 / run_seconds);
         episodes += result.records.len() as u64;
-        steps += result.records.iter().map(|r| r.steps as u64).sum::<u64>();
+        steps += run_steps;
     }
     let elapsed = started.elapsed().as_secs_f64();
+    rates.sort_by(f64::total_cmp);
     Ok(Case {
         scene: size.into(),
         method: format!("{} ({})", method.label(), method.affordances.label()),
-        runs,
+        runs: rates.len() as u32,
         episodes,
         steps,
         seconds: elapsed,
-        steps_per_second: steps as f64 / elapsed,
+        steps_per_second: rates[rates.len() / 2],
+        mean_steps_per_second: steps as f64 / elapsed,
+        best_steps_per_second: *rates.last().expect("at least one run"),
     })
 }
 
@@ -98,13 +108,15 @@ pub fn run(args: BenchArgs) -> Result<()> {
     } else {
         for c in &report.cases {
             outln!(
-                "{} {}: {:.1} M steps/s ({} steps in {:.2} s, {} runs of 1000 episodes)",
+                "{} {}: {:.1} M steps/s, median over {} runs of 1000 episodes (mean {:.1}, best {:.1}; {} steps in {:.2} s)",
                 c.scene,
                 c.method,
                 c.steps_per_second / 1e6,
+                c.runs,
+                c.mean_steps_per_second / 1e6,
+                c.best_steps_per_second / 1e6,
                 c.steps,
-                c.seconds,
-                c.runs
+                c.seconds
             );
         }
     }
