@@ -44,8 +44,10 @@ enum Command {
     Dataset(cmd::dataset::DatasetArgs),
     /// Reproduce the paper: every table size × method × seed, with a report and figures.
     Reproduce(cmd::reproduce::ReproduceArgs),
-    /// Measure speed: SARSA environment steps per second, single thread.
+    /// Measure speed: SARSA environment steps per second, or physics, single thread.
     Bench(cmd::bench::BenchArgs),
+    /// Carry every action out in physics from sampled states and compare with the grid rules.
+    Check(cmd::check::CheckArgs),
 }
 
 fn main() -> ExitCode {
@@ -68,6 +70,7 @@ fn main() -> ExitCode {
         Command::Dataset(args) => cmd::dataset::run(args),
         Command::Reproduce(args) => cmd::reproduce::run(args),
         Command::Bench(args) => cmd::bench::run(args),
+        Command::Check(args) => cmd::check::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,4 +1,5 @@
 pub mod bench;
+pub mod check;
 pub mod dataset;
 pub mod eval;
 pub mod reproduce;

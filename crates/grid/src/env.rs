@@ -12,6 +12,18 @@ use crate::state::{State, StateCode};
 pub enum Truncation {
     /// The episode reached its step limit.
     StepLimit,
+    /// The backend could not carry the action out (a physics primitive that timed out, a world
+    /// that no longer reads as a grid state…); the message says why.
+    Backend(String),
+}
+
+impl std::fmt::Display for Truncation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Truncation::StepLimit => f.write_str("step limit"),
+            Truncation::Backend(why) => f.write_str(why),
+        }
+    }
 }
 
 /// What a step did, beside the observation and the reward.

@@ -410,6 +410,20 @@ impl World {
         self.grasp = Some(Grasp { object, joint });
     }
 
+    /// The contact force on the held object over the last step, N, from everything it touches:
+    /// what a wrist force sensor would feel when the held object is pushed against something.
+    pub fn held_contact_force(&self) -> Option<Real> {
+        let grasp = self.grasp?;
+        let collider = self.body(grasp.object).collider;
+        let impulse: Real = self
+            .physics
+            .narrow_phase
+            .contact_pairs_with(collider)
+            .map(|pair| pair.total_impulse_magnitude())
+            .sum();
+        Some(impulse / self.config.time_step)
+    }
+
     /// Switches suction off: the held object, if any, is released where it is.
     pub fn suction_off(&mut self) {
         if let Some(grasp) = self.grasp.take() {

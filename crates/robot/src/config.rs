@@ -25,8 +25,10 @@ pub struct RobotConfig {
     pub max_joint_acceleration: f64,
     /// Tool speed of straight moves far from contact, m/s (default 0.5).
     pub travel_speed: f32,
-    /// Tool speed of the last centimetres of a descent and of wiping, m/s (default 0.1).
+    /// Tool speed of the last centimetres of a descent, m/s (default 0.1).
     pub contact_speed: f32,
+    /// Tool speed of the wiping loop, m/s (default 0.25).
+    pub wipe_speed: f32,
     /// Distance above a contact height where a descent slows to the contact speed, m (default 0.02).
     pub approach_distance: f32,
     /// Motor targets are updated at this rate, Hz (default 120).
@@ -39,6 +41,9 @@ pub struct RobotConfig {
     pub primitive_timeout: f64,
     /// A guarded descent stops when the tool lags its command by more than this, m (default 0.006).
     pub blocked_lag: f32,
+    /// … or when the held object is pressed against something harder than this, N (default 10:
+    /// four times the cup's weight).
+    pub blocked_force: f32,
     /// An object whose centre is farther than this from every cell centre is between cells, m
     /// (default 0.03).
     pub cell_tolerance: f32,
@@ -56,12 +61,14 @@ impl Default for RobotConfig {
             max_joint_acceleration: 20.0,
             travel_speed: 0.5,
             contact_speed: 0.1,
+            wipe_speed: 0.25,
             approach_distance: 0.02,
             control_rate: 120.0,
             waypoint_tolerance: 0.003,
             settle_speed: 0.02,
             primitive_timeout: 8.0,
             blocked_lag: 0.006,
+            blocked_force: 10.0,
             cell_tolerance: 0.03,
         }
     }
@@ -76,11 +83,13 @@ impl RobotConfig {
             ("robot.max_joint_acceleration", self.max_joint_acceleration),
             ("robot.travel_speed", self.travel_speed as f64),
             ("robot.contact_speed", self.contact_speed as f64),
+            ("robot.wipe_speed", self.wipe_speed as f64),
             ("robot.control_rate", self.control_rate),
             ("robot.waypoint_tolerance", self.waypoint_tolerance as f64),
             ("robot.settle_speed", self.settle_speed as f64),
             ("robot.primitive_timeout", self.primitive_timeout),
             ("robot.blocked_lag", self.blocked_lag as f64),
+            ("robot.blocked_force", self.blocked_force as f64),
             ("robot.cell_tolerance", self.cell_tolerance as f64),
         ];
         for (field, value) in positive {

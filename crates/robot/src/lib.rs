@@ -24,18 +24,22 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod agreement;
 mod arm;
 mod build;
 mod config;
 mod discretize;
+mod env;
 mod kinematics;
 mod motion;
 mod primitives;
 
+pub use agreement::{Agreement, Observed, Tally, Trial, trial, trials};
 pub use arm::ArmKinematics;
 pub use build::{BuildError, WorldBuilder, above_cell, check_reach};
 pub use config::RobotConfig;
 pub use discretize::{DiscretizeError, Snapshot, Verdict, discretize, grid_object, physics_object};
+pub use env::{PhysicsEnv, observed_effect};
 pub use kinematics::{
     IkError, IkSolver, JacobianSolver, JointLimits, Kinematics, KinematicsError, ToolPose,
     ToolTarget,

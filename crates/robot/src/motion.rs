@@ -114,10 +114,7 @@ impl<'a> Mover<'a> {
             if self.world.breakage().is_some() {
                 return Ok(self.stop(MoveEnd::Broken));
             }
-            if guard
-                && (self.world.tool_pose().translation - self.commanded_tool()).length()
-                    > self.config.blocked_lag
-            {
+            if guard && self.blocked() {
                 return Ok(self.stop(MoveEnd::Blocked));
             }
             if self.out_of_time() {
@@ -126,6 +123,15 @@ impl<'a> Mover<'a> {
             t += dt;
         }
         Ok(MoveEnd::Arrived)
+    }
+
+    /// Whether the arm meets resistance: the tool lags its command by more than
+    /// [`RobotConfig::blocked_lag`], or the held object is pressed against something harder
+    /// than [`RobotConfig::blocked_force`] (a wrist force sensor's reading).
+    fn blocked(&self) -> bool {
+        let lag = (self.world.tool_pose().translation - self.commanded_tool()).length();
+        let force = self.world.held_contact_force().unwrap_or(0.0);
+        lag > self.config.blocked_lag || force > self.config.blocked_force
     }
 
     /// Holds the arm where it is now.
@@ -248,6 +254,20 @@ impl<'a> Mover<'a> {
         speed: Real,
         guard: bool,
     ) -> Result<MoveEnd, MotionError> {
+        match self.pass_straight(position, speed, guard)? {
+            MoveEnd::Arrived => self.settle(),
+            other => Ok(other),
+        }
+    }
+
+    /// [`Mover::move_straight`] without settling at the end: for waypoints the tool passes
+    /// through, such as the corners of a wipe.
+    pub fn pass_straight(
+        &mut self,
+        position: Vector,
+        speed: Real,
+        guard: bool,
+    ) -> Result<MoveEnd, MotionError> {
         let start = self.commanded_tool();
         let length = (position - start).length();
         // Inverse kinematics every 5 mm along the line, each seeded from the last.
@@ -269,10 +289,7 @@ impl<'a> Mover<'a> {
             knots.push((t, q.clone()));
             seed = q;
         }
-        match self.follow(&knots, guard)? {
-            MoveEnd::Arrived => self.settle(),
-            other => Ok(other),
-        }
+        self.follow(&knots, guard)
     }
 
     /// Moves in a straight line at travel speed, then covers the last `approach_distance`

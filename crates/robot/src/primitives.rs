@@ -126,7 +126,7 @@ fn run(
                 return Ok(end);
             }
             for offset in wipe_loop(mover.world, &sponge.size) {
-                let end = mover.move_straight(center + offset, config.contact_speed, false)?;
+                let end = mover.pass_straight(center + offset, config.wipe_speed, false)?;
                 if end == MoveEnd::Broken {
                     return Ok(end);
                 }
