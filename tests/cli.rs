@@ -482,3 +482,37 @@ fn bad_physics_in_a_scene_is_refused_naming_the_file_and_the_field() {
         );
     }
 }
+
+#[test]
+fn check_compares_physics_with_the_rules_action_by_action() {
+    let json: serde_json::Value = serde_json::from_str(&ok(&[
+        "check",
+        "--scene",
+        "scenes/3x1.toml",
+        "--samples",
+        "12",
+        "--seed",
+        "3",
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(json["states"], 12);
+    let total = &json["agreement"]["total"];
+    assert_eq!(total["trials"], 60);
+    assert_eq!(total["agree"], 60, "{}", json["disagreements"]);
+    assert_eq!(json["agreement"]["by_action"].as_object().unwrap().len(), 5);
+    let text = ok(&["check", "--scene", "scenes/3x1.toml", "--samples", "4"]);
+    assert!(
+        text.contains("| pick_up |") && text.contains("| outcome (by the rules) |"),
+        "{text}"
+    );
+}
+
+#[test]
+fn bench_primitives_reports_actions_per_second() {
+    let json: serde_json::Value =
+        serde_json::from_str(&ok(&["bench", "primitives", "--json", "--seconds", "0.2"])).unwrap();
+    assert!(json["actions"].as_u64().unwrap() > 0);
+    assert!(json["actions_per_second"].as_f64().unwrap() > 0.0);
+    assert!(!json["per_action"].as_array().unwrap().is_empty());
+}

@@ -11,11 +11,12 @@ use crate::scene_file::paper_scene;
 
 #[derive(Args)]
 pub struct BenchArgs {
-    /// What to measure: `sarsa` (environment steps per second of grid training) or `physics`
-    /// (physics steps per second, at rest and with the arm moving).
-    #[arg(default_value = "sarsa", value_parser = ["sarsa", "physics"])]
+    /// What to measure: `sarsa` (environment steps per second of grid training), `physics`
+    /// (physics steps per second, at rest and with the arm moving) or `primitives` (grid
+    /// actions carried out in physics per second).
+    #[arg(default_value = "sarsa", value_parser = ["sarsa", "physics", "primitives"])]
     what: String,
-    /// Scene of the physics benchmark (the built-in 3x1 by default).
+    /// Scene of the physics and primitives benchmarks (the built-in 3x1 by default).
     #[arg(long)]
     scene: Option<std::path::PathBuf>,
     /// Seconds to measure each case, at least.
@@ -91,8 +92,10 @@ fn sarsa_case(size: &str, seconds: f64) -> Result<Case> {
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
-    if args.what == "physics" {
-        return physics(&args);
+    match args.what.as_str() {
+        "physics" => return physics(&args),
+        "primitives" => return primitives(&args),
+        _ => {}
     }
     let cases = ["3x1", "6x1"]
         .into_iter()
@@ -199,6 +202,116 @@ fn physics(args: &BenchArgs) -> Result<()> {
                 c.steps,
                 c.simulated_seconds,
                 c.seconds
+            );
+        }
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct PrimitiveCase {
+    action: String,
+    count: usize,
+    median_simulated_seconds: f64,
+    median_wall_seconds: f64,
+}
+
+#[derive(Serialize)]
+struct PrimitivesReport {
+    benchmark: String,
+    scene: String,
+    threads: usize,
+    actions: usize,
+    episodes: usize,
+    seconds: f64,
+    actions_per_second: f64,
+    /// Wall time of building worlds at resets, included in `seconds`.
+    reset_seconds: f64,
+    per_action: Vec<PrimitiveCase>,
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// Grid actions carried out in physics, one thread: uniformly random actions (seeded) from the
+/// scene's initial state, episodes of at most 100 steps, the world rebuilt at each reset.
+fn primitives(args: &BenchArgs) -> Result<()> {
+    use rand::{RngExt, SeedableRng};
+    use tabletop_grid::Env;
+    let loaded = match &args.scene {
+        Some(path) => crate::scene_file::load(path)?,
+        None => paper_scene("3x1")?,
+    };
+    let builder = loaded.physics()?;
+    let grid = loaded.scene.grid;
+    let mut env = tabletop_robot::PhysicsEnv::new(builder, loaded.scene, 100)
+        .map_err(|e| anyhow::anyhow!("scene {}: {e}", loaded.source))?;
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0);
+    let mut samples: std::collections::BTreeMap<&str, (Vec<f64>, Vec<f64>)> = Default::default();
+    let (mut actions, mut episodes, mut reset_seconds) = (0usize, 0usize, 0.0);
+    let started = Instant::now();
+    while started.elapsed().as_secs_f64() < args.seconds {
+        let reset_started = Instant::now();
+        env.reset(episodes as u64);
+        reset_seconds += reset_started.elapsed().as_secs_f64();
+        episodes += 1;
+        loop {
+            let action = grid.actions()[rng.random_range(0..grid.action_count())];
+            let step_started = Instant::now();
+            let step = env.step(action);
+            let wall = step_started.elapsed().as_secs_f64();
+            actions += 1;
+            let simulated = env.last_primitive().map_or(0.0, |p| p.seconds);
+            let entry = samples.entry(action.name()).or_default();
+            entry.0.push(simulated);
+            entry.1.push(wall);
+            if step.terminated || step.truncated || started.elapsed().as_secs_f64() >= args.seconds
+            {
+                break;
+            }
+        }
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    let report = PrimitivesReport {
+        benchmark: "primitives".into(),
+        scene: loaded.source.clone(),
+        threads: 1,
+        actions,
+        episodes,
+        seconds,
+        actions_per_second: actions as f64 / seconds,
+        reset_seconds,
+        per_action: samples
+            .into_iter()
+            .map(|(action, (mut simulated, mut wall))| PrimitiveCase {
+                action: action.into(),
+                count: simulated.len(),
+                median_simulated_seconds: median(&mut simulated),
+                median_wall_seconds: median(&mut wall),
+            })
+            .collect(),
+    };
+    if args.json {
+        outln!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        outln!(
+            "{}: {:.0} grid actions/s ({} actions, {} episodes, {:.2} s, of which {:.2} s building worlds at resets)",
+            report.scene,
+            report.actions_per_second,
+            report.actions,
+            report.episodes,
+            report.seconds,
+            report.reset_seconds
+        );
+        for c in &report.per_action {
+            outln!(
+                "  {:9} ×{:5}: median {:.3} s simulated, {:.2} ms wall",
+                c.action,
+                c.count,
+                c.median_simulated_seconds,
+                1e3 * c.median_wall_seconds
             );
         }
     }

@@ -240,7 +240,7 @@ pub struct DirtConfig {
     pub clean_fraction: f32,
     /// Speed of the sponge across the table below which it wipes nothing, m/s (default 0.03:
     /// a sponge set down, drifting a few mm/s as it lands, or lying still does not clean; a wipe
-    /// moves at 0.1).
+    /// moves at 0.4).
     pub min_wipe_speed: f32,
 }
 

@@ -23,11 +23,11 @@ pub struct RobotConfig {
     pub max_joint_speed: f64,
     /// Joint acceleration limit, rad/s² (default 20).
     pub max_joint_acceleration: f64,
-    /// Tool speed of straight moves far from contact, m/s (default 0.5).
+    /// Tool speed of straight moves far from contact, m/s (default 0.8).
     pub travel_speed: f32,
-    /// Tool speed of the last centimetres of a descent, m/s (default 0.1).
+    /// Tool speed of the last centimetres of a descent, m/s (default 0.15).
     pub contact_speed: f32,
-    /// Tool speed of the wiping loop, m/s (default 0.25).
+    /// Tool speed of the wiping loop, m/s (default 0.4).
     pub wipe_speed: f32,
     /// Distance above a contact height where a descent slows to the contact speed, m (default 0.02).
     pub approach_distance: f32,
@@ -59,9 +59,9 @@ impl Default for RobotConfig {
             wipe_press: 0.001,
             max_joint_speed: 3.0,
             max_joint_acceleration: 20.0,
-            travel_speed: 0.5,
-            contact_speed: 0.1,
-            wipe_speed: 0.25,
+            travel_speed: 0.8,
+            contact_speed: 0.15,
+            wipe_speed: 0.4,
             approach_distance: 0.02,
             control_rate: 120.0,
             waypoint_tolerance: 0.003,
