@@ -33,6 +33,20 @@ pub struct RunConfig {
 }
 
 impl RunConfig {
+    /// The run it describes, on `scene`.
+    pub fn spec(&self, scene: &LoadedScene) -> RunSpec {
+        RunSpec {
+            scene: scene.scene,
+            method: self.method.clone(),
+            sarsa: self.sarsa,
+            episodes: self.episodes,
+            max_steps: self.max_steps,
+            seed: self.seed,
+            eval_episodes: self.eval_episodes,
+            dense_budget: self.dense_budget_bytes,
+        }
+    }
+
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a run config serialises")
     }
@@ -52,8 +66,13 @@ impl RunConfig {
         Ok(config)
     }
 
+    /// The scene as the run resolved it; paths in it stay relative to the original file's folder.
     pub fn loaded_scene(&self) -> Result<LoadedScene> {
-        crate::scene_file::from_file(&self.scene_path, self.scene.clone())
+        let mut loaded = crate::scene_file::from_file(&self.scene_path, self.scene.clone())?;
+        if let Some(dir) = Path::new(&self.scene_path).parent().filter(|d| d.is_dir()) {
+            loaded.dir = dir.to_path_buf();
+        }
+        Ok(loaded)
     }
 }
 
@@ -145,9 +164,10 @@ impl SarsaArgs {
 pub struct LearnArgs {
     /// Scene file, such as scenes/3x1.toml.
     #[arg(long)]
-    pub scene: PathBuf,
-    /// Backend that steps the environment: `grid` (the rules).
-    #[arg(long, default_value = "grid", value_parser = ["grid"])]
+    pub scene: Option<PathBuf>,
+    /// Backend that steps the environment: `grid` (the rules) or `physics` (rapier, the arm's
+    /// motion primitives).
+    #[arg(long, default_value = "grid", value_parser = crate::backend::BACKENDS)]
     pub backend: String,
     #[command(flatten)]
     pub method: MethodArgs,
@@ -160,7 +180,10 @@ pub struct LearnArgs {
 impl LearnArgs {
     /// Reads the scene and checks every option; nothing is written before this succeeds.
     pub fn resolve(&self, eval_episodes: u32) -> Result<(LoadedScene, RunSpec)> {
-        let loaded = crate::scene_file::load(&self.scene)?;
+        let scene = self.scene.as_ref().ok_or_else(|| {
+            anyhow!("--scene is missing: give a scene file, such as scenes/3x1.toml")
+        })?;
+        let loaded = crate::scene_file::load(scene)?;
         let spec = RunSpec {
             scene: loaded.scene,
             method: self.method.method()?,

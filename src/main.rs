@@ -15,6 +15,7 @@ macro_rules! outln {
     }};
 }
 
+mod backend;
 mod cmd;
 mod config;
 mod output;

@@ -516,3 +516,104 @@ fn bench_primitives_reports_actions_per_second() {
     assert!(json["actions_per_second"].as_f64().unwrap() > 0.0);
     assert!(!json["per_action"].as_array().unwrap().is_empty());
 }
+
+fn physics_train(out: &str, extra: &[&str]) -> Vec<String> {
+    let mut args: Vec<String> = [
+        "train",
+        "--backend",
+        "physics",
+        "--scene",
+        "scenes/3x1.toml",
+        "--affordances",
+        "oracle",
+        "--oracle-noise",
+        "per-query",
+        "--episodes",
+        "12",
+        "--checkpoint-every",
+        "4",
+        "--seed",
+        "5",
+        "--eval-episodes",
+        "2",
+        "--out",
+        out,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+fn read(run: &str, file: &str) -> Vec<u8> {
+    std::fs::read(Path::new(run).join(file)).unwrap_or_else(|e| panic!("{run}/{file}: {e}"))
+}
+
+#[test]
+fn physics_training_resumes_after_ctrl_c_or_kill_as_if_never_stopped() {
+    let dir = temp();
+    let whole = path(dir.path(), "whole");
+    let args = physics_train(&whole, &[]);
+    let text = ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(text.contains("on the physics backend"), "{text}");
+    let summary: serde_json::Value = serde_json::from_slice(&read(&whole, "summary.json")).unwrap();
+    assert_eq!(summary["backend"], "physics");
+    assert!(!Path::new(&whole).join("progress.json").exists());
+
+    for signal in ["-INT", "-KILL"] {
+        let cut = path(dir.path(), &format!("cut{signal}"));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_tabletop"))
+            .args(physics_train(&cut, &[]))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        // Stop it once its first checkpoint is on disk.
+        let progress = Path::new(&cut).join("progress.json");
+        let started = std::time::Instant::now();
+        while !progress.exists() && started.elapsed().as_secs() < 120 {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let finished_first = child.try_wait().unwrap().is_some();
+        Command::new("kill")
+            .arg(signal)
+            .arg(child.id().to_string())
+            .status()
+            .unwrap();
+        child.wait().unwrap();
+        if !finished_first && !Path::new(&cut).join("summary.json").exists() {
+            let text = ok(&["train", "--resume", "--out", &cut]);
+            assert!(text.contains("trained 12 episodes"), "{text}");
+        }
+        for file in ["episodes.csv", "q.bin"] {
+            assert_eq!(read(&whole, file), read(&cut, file), "{signal}: {file}");
+        }
+    }
+    refused(&["train", "--resume", "--out", &whole], "nothing to resume");
+}
+
+#[test]
+fn a_grid_policy_plays_in_physics() {
+    let dir = temp();
+    let out = path(dir.path(), "run");
+    train(&out, "7", &[]);
+    let q = Path::new(&out).join("q.bin").display().to_string();
+    let json: serde_json::Value = serde_json::from_str(&ok(&[
+        "eval",
+        "--policy",
+        &q,
+        "--backend",
+        "physics",
+        "--episodes",
+        "2",
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(json["backend"], "physics");
+    let grid: serde_json::Value =
+        serde_json::from_str(&ok(&["eval", "--policy", &q, "--episodes", "2", "--json"])).unwrap();
+    // The physics carries the policy out exactly as the rules would.
+    assert_eq!(json["per_episode"], grid["per_episode"]);
+}

@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 use serde::Serialize;
-use tabletop_grid::GridEnv;
 use tabletop_learn::{Checkpoint, MeanStd, Method, evaluate};
 
+use crate::backend::AnyEnv;
 use crate::config::RunConfig;
 use crate::scene_file::{self, LoadedScene};
 
@@ -20,8 +20,9 @@ pub struct EvalArgs {
     /// Scene to play in, instead of the run's.
     #[arg(long)]
     scene: Option<PathBuf>,
-    /// Backend that steps the environment: `grid` (the rules).
-    #[arg(long, default_value = "grid", value_parser = ["grid"])]
+    /// Backend that plays the policy: `grid` (the rules) or `physics` (a policy trained on
+    /// either, carried out by the arm).
+    #[arg(long, default_value = "grid", value_parser = crate::backend::BACKENDS)]
     backend: String,
     /// Greedy episodes.
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
@@ -41,6 +42,7 @@ pub struct EvalArgs {
 struct EvalReport {
     policy: String,
     scene: String,
+    backend: String,
     method: String,
     episodes: u32,
     returns: MeanStd,
@@ -84,7 +86,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         .max_steps
         .or(config.as_ref().map(|c| c.max_steps))
         .unwrap_or(100);
-    let mut env = GridEnv::new(loaded.scene, max_steps);
+    let mut env = AnyEnv::new(&args.backend, &loaded, max_steps)?;
     // The oracle of the training run, with the same wrong labels.
     let run_seed = config.as_ref().map_or(0, |c| c.seed);
     let mut affordances = method.affordances.build_for_run(grid, run_seed);
@@ -100,6 +102,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let report = EvalReport {
         policy,
         scene: loaded.source.clone(),
+        backend: args.backend.clone(),
         method: method.label(),
         episodes: args.episodes,
         returns: evaluation.mean_std(),
@@ -112,9 +115,10 @@ pub fn run(args: EvalArgs) -> Result<()> {
         outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         outln!(
-            "{} on {} ({}), {} greedy episodes: return {}, success {:.0}%, failed {:.0}%, {:.1} steps on average",
+            "{} on {} ({} backend, {}), {} greedy episodes: return {}, success {:.0}%, failed {:.0}%, {:.1} steps on average",
             report.policy,
             report.scene,
+            report.backend,
             report.method,
             report.episodes,
             report.returns,

@@ -1,14 +1,22 @@
-//! `tabletop train`: one SARSA run, written to a folder.
+//! `tabletop train`: one SARSA run, written to a folder; on the physics backend it saves its
+//! progress every K episodes and `--resume` goes on from there.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
-use serde::Serialize;
-use tabletop_learn::{Checkpoint, MeanStd, TrainingSummary, episodes_csv, moving_average};
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+use tabletop_learn::{
+    Checkpoint, EpisodeRecord, Learner, LearnerState, MeanStd, QTable, RunSpec, TrainingSummary,
+    episodes_csv, evaluate, moving_average,
+};
 use tabletop_report::{Curve, Figure, Stroke};
 
+use crate::backend::AnyEnv;
 use crate::config::{CONFIG_FORMAT, LearnArgs, RunConfig};
 use crate::output::{prepare_dir, write_atomic, write_atomic_with};
 use crate::progress::{EpisodeBar, bar};
@@ -20,12 +28,21 @@ pub struct TrainArgs {
     /// Greedy episodes played after training.
     #[arg(long, default_value_t = 10)]
     eval_episodes: u32,
-    /// Output folder: config.toml, episodes.csv, summary.json, q.bin, curve.png.
+    /// Output folder: config.toml, episodes.csv, summary.json, q.bin, curve.png (and
+    /// progress.json while the run is unfinished).
     #[arg(long)]
     out: PathBuf,
     /// Replace a run already in --out.
     #[arg(long)]
     force: bool,
+    /// Save the Q-table and the run's progress every this many episodes (default: 25 on the
+    /// physics backend, only at the end on the grid).
+    #[arg(long)]
+    checkpoint_every: Option<u32>,
+    /// Go on with the unfinished run in --out, from its last checkpoint: its config.toml gives
+    /// everything else.
+    #[arg(long)]
+    resume: bool,
 }
 
 /// `summary.json`.
@@ -33,6 +50,7 @@ pub struct TrainArgs {
 pub struct Summary {
     pub scene: String,
     pub size: String,
+    pub backend: String,
     pub method: String,
     pub seed: u64,
     pub training: TrainingSummary,
@@ -55,64 +73,195 @@ pub struct QTableSummary {
     pub memory_bytes: u64,
 }
 
-pub fn run(args: TrainArgs) -> Result<()> {
-    let (loaded, spec) = args.learn.resolve(args.eval_episodes)?;
-    prepare_dir(&args.out, "summary.json", args.force)?;
-    let config = RunConfig {
-        format: CONFIG_FORMAT,
-        backend: args.learn.backend.clone(),
-        scene_path: loaded.source.clone(),
-        seed: spec.seed,
-        episodes: spec.episodes,
-        max_steps: spec.max_steps,
-        eval_episodes: spec.eval_episodes,
-        dense_budget_bytes: spec.dense_budget,
-        method: spec.method.clone(),
-        sarsa: spec.sarsa,
-        scene: loaded.resolved(),
-    };
-    write_atomic(&args.out.join("config.toml"), config.to_toml().as_bytes())?;
-    let method = &spec.method;
+/// `progress.json`: where an unfinished run stands, beside its `q.bin`.
+#[derive(Serialize, Deserialize)]
+struct Progress {
+    format: u32,
+    learner: LearnerState,
+    /// The affordance source's own stream (per-query oracle noise), if it has one.
+    affordance_stream: Option<Pcg64Mcg>,
+    records: Vec<EpisodeRecord>,
+}
 
+const PROGRESS_FORMAT: u32 = 1;
+
+fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text)
+        .map_err(|e| anyhow!("{}: not a valid progress file: {e}", path.display()))
+}
+
+fn write_checkpoint(
+    out: &Path,
+    spec: &RunSpec,
+    learner: &Learner,
+    stream: Option<Pcg64Mcg>,
+    records: &[EpisodeRecord],
+) -> Result<()> {
+    let checkpoint = Checkpoint {
+        grid: spec.scene.grid,
+        q: learner.q.clone(),
+    };
+    write_atomic(&out.join("q.bin"), &checkpoint.to_bytes())?;
+    write_atomic(&out.join("episodes.csv"), episodes_csv(records).as_bytes())?;
+    let progress = Progress {
+        format: PROGRESS_FORMAT,
+        learner: learner.state(),
+        affordance_stream: stream,
+        records: records.to_vec(),
+    };
+    write_atomic(
+        &out.join("progress.json"),
+        serde_json::to_string(&progress)?.as_bytes(),
+    )
+}
+
+pub fn run(args: TrainArgs) -> Result<()> {
+    let out = args.out.clone();
+    let (config, loaded) = if args.resume {
+        if out.join("summary.json").exists() {
+            bail!(
+                "{} holds a finished run (summary.json exists): nothing to resume",
+                out.display()
+            );
+        }
+        let config = RunConfig::read(&out.join("config.toml"))?;
+        let loaded = config.loaded_scene()?;
+        (config, loaded)
+    } else {
+        let (loaded, spec) = args.learn.resolve(args.eval_episodes)?;
+        let config = RunConfig {
+            format: CONFIG_FORMAT,
+            backend: args.learn.backend.clone(),
+            scene_path: loaded.source.clone(),
+            seed: spec.seed,
+            episodes: spec.episodes,
+            max_steps: spec.max_steps,
+            eval_episodes: spec.eval_episodes,
+            dense_budget_bytes: spec.dense_budget,
+            method: spec.method.clone(),
+            sarsa: spec.sarsa,
+            scene: loaded.resolved(),
+        };
+        (config, loaded)
+    };
+    let spec = config.spec(&loaded);
+    let grid = spec.scene.grid;
+    let mut env = AnyEnv::new(&config.backend, &loaded, spec.max_steps)?;
+    if !args.resume {
+        // Only once the backend is known to build: a failed run writes nothing.
+        prepare_dir(&out, "summary.json", args.force)?;
+        write_atomic(&out.join("config.toml"), config.to_toml().as_bytes())?;
+    }
+    let mut affordances = spec.method.affordances.build_for_run(grid, spec.seed);
+    let mut learner = Learner::new(
+        QTable::new(&grid, spec.dense_budget),
+        spec.sarsa,
+        spec.method.mode,
+        &env,
+        spec.seed,
+    );
+    let mut records = Vec::new();
+    if args.resume {
+        let q_path = out.join("q.bin");
+        let bytes =
+            std::fs::read(&q_path).with_context(|| format!("cannot read {}", q_path.display()))?;
+        let checkpoint =
+            Checkpoint::from_bytes(&bytes).map_err(|e| anyhow!("{}: {e}", q_path.display()))?;
+        if checkpoint.grid != grid {
+            bail!(
+                "{} is for another table than {}",
+                q_path.display(),
+                loaded.source
+            );
+        }
+        let progress: Progress = read_json(&out.join("progress.json"))?;
+        if progress.format != PROGRESS_FORMAT
+            || progress.records.len() != progress.learner.episodes as usize
+        {
+            bail!(
+                "{}: an inconsistent progress file",
+                out.join("progress.json").display()
+            );
+        }
+        learner.q = checkpoint.q;
+        learner = learner.resume(progress.learner);
+        if let Some(stream) = progress.affordance_stream {
+            affordances.set_stream(stream);
+        }
+        records = progress.records;
+    }
+
+    let every = args
+        .checkpoint_every
+        .unwrap_or(if config.backend == "physics" { 25 } else { 0 });
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupted.clone();
+        // Ctrl-C finishes the episode under way, saves, and stops.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
     let started = Instant::now();
-    let progress = bar(config.episodes as u64, "episodes");
-    let result = spec.run_observed(&mut EpisodeBar(progress.clone()));
+    let done_before = records.len();
+    let progress = bar(spec.episodes as u64, "episodes");
+    progress.set_position(done_before as u64);
+    let mut observer = EpisodeBar(progress.clone());
+    while learner.episodes() < spec.episodes {
+        records.push(learner.run_episode(&mut env, &mut affordances, &mut observer));
+        let done = learner.episodes();
+        let stop = interrupted.load(Ordering::SeqCst);
+        if stop || (every > 0 && done % every == 0 && done < spec.episodes) {
+            write_checkpoint(&out, &spec, &learner, affordances.stream(), &records)?;
+        }
+        if stop {
+            progress.finish_and_clear();
+            bail!(
+                "interrupted after {done} of {} episodes, saved in {}: go on with `tabletop train --resume --out {}`",
+                spec.episodes,
+                out.display(),
+                out.display()
+            );
+        }
+    }
     progress.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
 
-    let training = TrainingSummary::of(&result.records);
+    let evaluation = evaluate(
+        &mut env,
+        &learner.q,
+        &mut affordances,
+        spec.method.mode,
+        spec.eval_episodes,
+        spec.seed,
+    );
+    let training = TrainingSummary::of(&records);
     let summary = Summary {
         scene: loaded.source.clone(),
         size: loaded.size(),
-        method: method.label(),
-        seed: config.seed,
+        backend: config.backend.clone(),
+        method: spec.method.label(),
+        seed: spec.seed,
         evaluation: EvaluationSummary {
-            episodes: result.evaluation.episodes.len(),
-            returns: result.evaluation.mean_std(),
-            success_rate: result.evaluation.success_rate(),
-            failure_rate: result.evaluation.failure_rate(),
+            episodes: evaluation.episodes.len(),
+            returns: evaluation.mean_std(),
+            success_rate: evaluation.success_rate(),
+            failure_rate: evaluation.failure_rate(),
         },
         q_table: QTableSummary {
-            storage: result.q.storage().name().into(),
-            stored_states: result.q.stored_states(),
-            memory_bytes: result.q.memory_bytes(),
+            storage: learner.q.storage().name().into(),
+            stored_states: learner.q.stored_states(),
+            memory_bytes: learner.q.memory_bytes(),
         },
         training,
     };
 
-    let out = &args.out;
-    write_atomic(
-        &out.join("episodes.csv"),
-        episodes_csv(&result.records).as_bytes(),
-    )?;
-    let checkpoint = Checkpoint {
-        grid: loaded.scene.grid,
-        q: result.q,
-    };
+    write_atomic(&out.join("episodes.csv"), episodes_csv(&records).as_bytes())?;
+    let checkpoint = Checkpoint { grid, q: learner.q };
     write_atomic(&out.join("q.bin"), &checkpoint.to_bytes())?;
-    let returns: Vec<f64> = result.records.iter().map(|r| r.ret).collect();
+    let returns: Vec<f64> = records.iter().map(|r| r.ret).collect();
     let figure = learning_curve(
-        &format!("{} table, {}", loaded.size(), method.label()),
+        &format!("{} table, {}", loaded.size(), spec.method.label()),
         &returns,
     );
     write_atomic_with(&out.join("curve.png"), |temp| {
@@ -123,13 +272,16 @@ pub fn run(args: TrainArgs) -> Result<()> {
         &out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
+    let _ = std::fs::remove_file(out.join("progress.json"));
 
     let t = &summary.training;
     outln!(
-        "trained {} episodes ({} steps) in {seconds:.2} s: {} final, {} failed, {} truncated; \
+        "trained {} episodes ({} steps, {} of them now) on the {} backend in {seconds:.2} s: {} final, {} failed, {} truncated; \
          mean return of the last 100: {:.3}",
         t.episodes,
         t.steps,
+        t.episodes as usize - done_before,
+        config.backend,
         t.finals,
         t.failures,
         t.truncations,

@@ -20,6 +20,8 @@ pub use metrics::{MeanStd, TrainingSummary, episodes_csv, moving_average};
 pub use oracle::{Oracle, OracleNoise};
 pub use policy::{Choice, EpsilonGreedy, Mode, greedy};
 pub use qtable::{DEFAULT_DENSE_BUDGET, QTable, Storage};
-pub use sarsa::{EpisodeRecord, Learner, NoObserver, Observer, Outcome, SarsaConfig, train};
+pub use sarsa::{
+    EpisodeRecord, Learner, LearnerState, NoObserver, Observer, Outcome, SarsaConfig, train,
+};
 pub use seed::episode_seed;
 pub use source::{AffordanceSource, AffordanceSpec};

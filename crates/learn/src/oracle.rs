@@ -71,6 +71,15 @@ impl Oracle {
     pub fn accuracy(&self) -> f64 {
         self.accuracy
     }
+
+    /// The stream per-query noise draws from, to save and restore with a run.
+    pub fn stream(&self) -> &Pcg64Mcg {
+        &self.rng
+    }
+
+    pub fn set_stream(&mut self, stream: Pcg64Mcg) {
+        self.rng = stream;
+    }
 }
 
 impl Affordances for Oracle {

@@ -124,6 +124,14 @@ pub trait Observer {
 pub struct NoObserver;
 impl Observer for NoObserver {}
 
+/// What a [`Learner`] needs, beside its Q-table and configuration, to go on where it stopped:
+/// the episodes it has run and its random stream.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LearnerState {
+    pub episodes: u32,
+    pub rng: Pcg64Mcg,
+}
+
 /// A SARSA agent: its Q-table, its selection rule and its random stream.
 pub struct Learner {
     pub q: QTable,
@@ -150,6 +158,21 @@ impl Learner {
     /// Episodes run so far.
     pub fn episodes(&self) -> u32 {
         self.episodes
+    }
+
+    /// Its progress, to save beside the Q-table.
+    pub fn state(&self) -> LearnerState {
+        LearnerState {
+            episodes: self.episodes,
+            rng: self.rng.clone(),
+        }
+    }
+
+    /// Goes on from a saved `state`: the next episode is the one an uninterrupted run would run.
+    pub fn resume(mut self, state: LearnerState) -> Learner {
+        self.episodes = state.episodes;
+        self.rng = state.rng;
+        self
     }
 
     /// One episode of SARSA.

@@ -1,5 +1,6 @@
 //! Affordance sources chosen at run time, behind one [`Affordances`] type.
 
+use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use tabletop_grid::{ActionMask, Affordances, Grid, NoAffordances, StateCode};
 
@@ -61,6 +62,23 @@ pub enum AffordanceSource {
     Oracle(Oracle),
     /// Any other source, such as a learned model.
     Other(Box<dyn Affordances + Send>),
+}
+
+impl AffordanceSource {
+    /// The random stream the source draws from as it is queried, if it has one (an oracle's
+    /// per-query noise): saved with a run so that a resumed run answers as an uninterrupted one.
+    pub fn stream(&self) -> Option<Pcg64Mcg> {
+        match self {
+            AffordanceSource::Oracle(o) => Some(o.stream().clone()),
+            _ => None,
+        }
+    }
+
+    pub fn set_stream(&mut self, stream: Pcg64Mcg) {
+        if let AffordanceSource::Oracle(o) = self {
+            o.set_stream(stream);
+        }
+    }
 }
 
 impl Affordances for AffordanceSource {
