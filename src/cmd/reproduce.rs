@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use tabletop_report::{ReproduceConfig, reproduce};
 
+use crate::backend::AnyEnv;
 use crate::config::SarsaArgs;
 use crate::output::{prepare_dir, write_atomic, write_atomic_with};
 use crate::progress::bar;
@@ -41,6 +42,10 @@ pub struct ReproduceArgs {
     /// Worker threads; all cores by default.
     #[arg(long)]
     threads: Option<usize>,
+    /// Backend that steps the environments: `grid` (the rules) or `physics` (slower by about
+    /// 10⁵: pick a few sizes and seeds).
+    #[arg(long, default_value = "grid", value_parser = crate::backend::BACKENDS)]
+    backend: String,
     #[command(flatten)]
     sarsa: SarsaArgs,
     /// Replace a report already in --out.
@@ -59,10 +64,15 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         .sizes
         .clone()
         .unwrap_or_else(|| PAPER_SCENES.iter().map(|(n, _)| n.to_string()).collect());
+    let loaded = sizes
+        .iter()
+        .map(|s| paper_scene(s))
+        .collect::<Result<Vec<_>>>()?;
     let scenes = sizes
         .iter()
-        .map(|s| Ok((s.clone(), paper_scene(s)?.scene)))
-        .collect::<Result<Vec<_>>>()?;
+        .cloned()
+        .zip(loaded.iter().map(|l| l.scene))
+        .collect();
     let config = ReproduceConfig {
         scenes,
         seeds: args.seeds,
@@ -73,6 +83,29 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         sarsa: args.sarsa.config()?,
         dense_budget: tabletop_learn::DEFAULT_DENSE_BUDGET,
         window: args.window as usize,
+        backend: args.backend.clone(),
+    };
+    // Each physics scene is checked (its arm loaded, every cell within reach) once, up front.
+    let builders = match args.backend.as_str() {
+        "physics" => loaded
+            .iter()
+            .map(|l| l.physics().map(Some))
+            .collect::<Result<Vec<_>>>()?,
+        _ => vec![None; loaded.len()],
+    };
+    let make_env = |spec: &tabletop_learn::RunSpec| -> AnyEnv {
+        let at = config
+            .scenes
+            .iter()
+            .position(|(_, s)| *s == spec.scene)
+            .expect("a scene of the config");
+        match &builders[at] {
+            None => AnyEnv::Grid(tabletop_grid::GridEnv::new(spec.scene, spec.max_steps)),
+            Some(builder) => AnyEnv::Physics(Box::new(
+                tabletop_robot::PhysicsEnv::new(builder.clone(), spec.scene, spec.max_steps)
+                    .expect("the scene was checked"),
+            )),
+        }
     };
     prepare_dir(&args.out, "report.json", args.force)?;
     let pool = {
@@ -86,7 +119,7 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
     let started = Instant::now();
     let runs = config.specs().len();
     let progress = bar(runs as u64, "runs");
-    let report = pool.install(|| reproduce(&config, &|| progress.inc(1)));
+    let report = pool.install(|| reproduce(&config, make_env, &|| progress.inc(1)));
     progress.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
 

@@ -211,7 +211,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         records.push(learner.run_episode(&mut env, &mut affordances, &mut observer));
         let done = learner.episodes();
         let stop = interrupted.load(Ordering::SeqCst);
-        if stop || (every > 0 && done % every == 0 && done < spec.episodes) {
+        if stop || (every > 0 && done.is_multiple_of(every) && done < spec.episodes) {
             write_checkpoint(&out, &spec, &learner, affordances.stream(), &records)?;
         }
         if stop {

@@ -2,7 +2,7 @@
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use tabletop_grid::{GridEnv, Scene};
+use tabletop_grid::{Env, GridEnv, Scene};
 
 use crate::eval::{Evaluation, evaluate};
 use crate::oracle::OracleNoise;
@@ -79,20 +79,18 @@ impl RunSpec {
 
     /// [`RunSpec::run`], with `observer` watching training.
     pub fn run_observed<O: Observer + ?Sized>(&self, observer: &mut O) -> RunResult {
-        let mut env = GridEnv::new(self.scene, self.max_steps);
+        self.run_on(&mut GridEnv::new(self.scene, self.max_steps), observer)
+    }
+
+    /// Trains on `env` (any backend of this spec's scene), then evaluates the greedy policy.
+    pub fn run_on<E: Env, O: Observer + ?Sized>(&self, env: &mut E, observer: &mut O) -> RunResult {
         let grid = self.scene.grid;
         let mut affordances = self.method.affordances.build_for_run(grid, self.seed);
         let q = QTable::new(&grid, self.dense_budget);
-        let mut learner = Learner::new(q, self.sarsa, self.method.mode, &env, self.seed);
-        let records = train(
-            &mut learner,
-            &mut env,
-            &mut affordances,
-            self.episodes,
-            observer,
-        );
+        let mut learner = Learner::new(q, self.sarsa, self.method.mode, env, self.seed);
+        let records = train(&mut learner, env, &mut affordances, self.episodes, observer);
         let evaluation = evaluate(
-            &mut env,
+            env,
             &learner.q,
             &mut affordances,
             self.method.mode,
@@ -113,8 +111,17 @@ pub fn run_all<T: Send>(
     specs: &[RunSpec],
     keep: impl Fn(&RunSpec, RunResult) -> T + Sync,
 ) -> Vec<T> {
+    run_all_on(specs, |spec| GridEnv::new(spec.scene, spec.max_steps), keep)
+}
+
+/// [`run_all`] on environments made by `make_env` for each spec (in its worker thread).
+pub fn run_all_on<E: Env, T: Send>(
+    specs: &[RunSpec],
+    make_env: impl Fn(&RunSpec) -> E + Sync,
+    keep: impl Fn(&RunSpec, RunResult) -> T + Sync,
+) -> Vec<T> {
     specs
         .par_iter()
-        .map(|spec| keep(spec, spec.run()))
+        .map(|spec| keep(spec, spec.run_on(&mut make_env(spec), &mut NoObserver)))
         .collect()
 }

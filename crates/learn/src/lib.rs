@@ -15,7 +15,7 @@ mod source;
 
 pub use checkpoint::{CHECKPOINT_VERSION, Checkpoint, CheckpointError};
 pub use eval::{Evaluation, evaluate};
-pub use experiment::{Method, RunResult, RunSpec, run_all};
+pub use experiment::{Method, RunResult, RunSpec, run_all, run_all_on};
 pub use metrics::{MeanStd, TrainingSummary, episodes_csv, moving_average};
 pub use oracle::{Oracle, OracleNoise};
 pub use policy::{Choice, EpsilonGreedy, Mode, greedy};

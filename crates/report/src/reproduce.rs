@@ -2,9 +2,9 @@
 //! (shield)} × seeds, run in parallel, summarised as its tables and Figure 2.
 
 use serde::Serialize;
-use tabletop_grid::Scene;
+use tabletop_grid::{Env, Scene};
 use tabletop_learn::{
-    MeanStd, Method, Mode, RunSpec, SarsaConfig, TrainingSummary, moving_average, run_all,
+    MeanStd, Method, Mode, RunSpec, SarsaConfig, TrainingSummary, moving_average, run_all_on,
 };
 
 use crate::markdown::Table;
@@ -40,6 +40,8 @@ pub struct ReproduceConfig {
     pub dense_budget: u64,
     /// Moving-average window of the figures, in episodes.
     pub window: usize,
+    /// `grid` or `physics`: what stepped the environment.
+    pub backend: String,
 }
 
 impl ReproduceConfig {
@@ -128,10 +130,15 @@ fn round4(v: f64) -> f64 {
     (v * 1e4).round() / 1e4
 }
 
-/// Runs the whole grid on rayon's pool; `on_run_done` is called after each run (from any thread).
-pub fn reproduce(config: &ReproduceConfig, on_run_done: &(dyn Fn() + Sync)) -> PaperReport {
+/// Runs the whole grid on rayon's pool on the environments `make_env` makes for each run;
+/// `on_run_done` is called after each run (from any thread).
+pub fn reproduce<E: Env>(
+    config: &ReproduceConfig,
+    make_env: impl Fn(&RunSpec) -> E + Sync,
+    on_run_done: &(dyn Fn() + Sync),
+) -> PaperReport {
     let specs = config.specs();
-    let digests = run_all(&specs, |_, result| {
+    let digests = run_all_on(&specs, make_env, |_, result| {
         let returns: Vec<f64> = result.records.iter().map(|r| r.ret).collect();
         let digest = RunDigest {
             summary: TrainingSummary::of(&result.records),
@@ -219,7 +226,7 @@ impl PaperReport {
             "SARSA with α = {}, γ = {}, ε = {}; {} episodes × at most {} steps per run; {} seeds per \
              table size and method; affordances from an oracle of accuracy {} (fixed noise). \
              Evaluation: the greedy policy (ε = 0), {} episodes per seed; the shielded method \
-             keeps its shield when evaluated. Grid backend (the rules, no physics).\n\n",
+             keeps its shield when evaluated. Backend: {}.\n\n",
             c.sarsa.alpha,
             c.sarsa.gamma,
             c.sarsa.epsilon,
@@ -227,7 +234,12 @@ impl PaperReport {
             c.max_steps,
             c.seeds,
             c.accuracy,
-            c.eval_episodes
+            c.eval_episodes,
+            if c.backend == "physics" {
+                "physics (rapier, the arm's motion primitives)"
+            } else {
+                "grid (the rules)"
+            }
         );
         md += "## Table III: state space\n\n";
         let mut t = Table::new(["Dimensions", "Total states", "Total (state, action) pairs"]);

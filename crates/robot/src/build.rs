@@ -67,6 +67,7 @@ pub fn check_reach(
 }
 
 /// Everything needed to build worlds for one scene.
+#[derive(Clone, Debug)]
 pub struct WorldBuilder {
     pub physics: PhysicsConfig,
     pub robot: RobotConfig,

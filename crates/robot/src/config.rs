@@ -19,6 +19,10 @@ pub struct RobotConfig {
     /// How far a held sponge's underside is pressed below the table top while wiping, m
     /// (default 0.001: into contact).
     pub wipe_press: f32,
+    /// With nothing held, the wiping loop runs this much higher, m (default 0.015): a bare tool
+    /// has nothing to press, so it clears a sponge standing in the cell, yet still sweeps
+    /// through a standing cup.
+    pub bare_wipe_clearance: f32,
     /// Joint speed limit, rad/s (default 3).
     pub max_joint_speed: f64,
     /// Joint acceleration limit, rad/s² (default 20).
@@ -57,6 +61,7 @@ impl Default for RobotConfig {
             grasp_gap: 0.001,
             release_gap: 0.002,
             wipe_press: 0.001,
+            bare_wipe_clearance: 0.015,
             max_joint_speed: 3.0,
             max_joint_acceleration: 20.0,
             travel_speed: 0.8,
@@ -101,6 +106,7 @@ impl RobotConfig {
             ("robot.grasp_gap", self.grasp_gap),
             ("robot.release_gap", self.release_gap),
             ("robot.wipe_press", self.wipe_press),
+            ("robot.bare_wipe_clearance", self.bare_wipe_clearance),
             ("robot.approach_distance", self.approach_distance),
         ];
         for (field, value) in non_negative {

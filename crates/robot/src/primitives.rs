@@ -117,9 +117,13 @@ fn run(
         }
         Action::Clean => {
             // Down to wiping height, the height of a held sponge pressed onto the table, with
-            // whatever is held; then a loop covering the cell.
+            // whatever is held (a bare tool a little higher); then a loop covering the cell.
             let sponge = mover.world.config().sponge.clone();
-            let wipe_height = sponge.size[2] - config.wipe_press;
+            let clearance = match mover.world.held() {
+                None => config.bare_wipe_clearance,
+                Some(_) => 0.0,
+            };
+            let wipe_height = sponge.size[2] - config.wipe_press + clearance;
             let center = above_cell(mover.world, cell, wipe_height);
             let end = mover.approach(center, false)?;
             if end == MoveEnd::Broken {
