@@ -29,6 +29,8 @@ pub struct RobotConfig {
     pub max_joint_acceleration: f64,
     /// Tool speed of straight moves far from contact, m/s (default 0.8).
     pub travel_speed: f32,
+    /// Tool acceleration and braking of straight moves, m/s² (default 6).
+    pub tool_acceleration: f32,
     /// Tool speed of the last centimetres of a descent, m/s (default 0.15).
     pub contact_speed: f32,
     /// Tool speed of the wiping loop, m/s (default 0.4).
@@ -65,6 +67,7 @@ impl Default for RobotConfig {
             max_joint_speed: 3.0,
             max_joint_acceleration: 20.0,
             travel_speed: 0.8,
+            tool_acceleration: 6.0,
             contact_speed: 0.15,
             wipe_speed: 0.4,
             approach_distance: 0.02,
@@ -87,6 +90,7 @@ impl RobotConfig {
             ("robot.max_joint_speed", self.max_joint_speed),
             ("robot.max_joint_acceleration", self.max_joint_acceleration),
             ("robot.travel_speed", self.travel_speed as f64),
+            ("robot.tool_acceleration", self.tool_acceleration as f64),
             ("robot.contact_speed", self.contact_speed as f64),
             ("robot.wipe_speed", self.wipe_speed as f64),
             ("robot.control_rate", self.control_rate),

@@ -272,20 +272,28 @@ impl<'a> Mover<'a> {
         let length = (position - start).length();
         // Inverse kinematics every 5 mm along the line, each seeded from the last.
         let pieces = (length / 0.005).ceil().max(1.0) as usize;
+        let piece = length as f64 / pieces as f64;
+        // A trapezoidal speed profile along the line, from rest to rest: accelerate, cruise at
+        // `speed`, brake, within the tool acceleration limit.
+        let accel = self.config.tool_acceleration as f64;
+        let profile = |s: f64| -> f64 {
+            let ramp = (2.0 * accel * s.min(length as f64 - s).max(0.0)).sqrt();
+            ramp.min(speed as f64).max(1e-3)
+        };
         let mut seed = self.command.clone();
         let mut knots = Vec::with_capacity(pieces);
         let mut t = 0.0;
         for k in 1..=pieces {
             let point = start + (position - start) * (k as Real / pieces as Real);
             let q = self.solve(point, &seed)?;
-            // The line's speed, slowed where a joint would pass its limit.
+            // The profile's time for this piece, longer where a joint would pass its speed limit.
             let joint_step = q
                 .iter()
                 .zip(&seed)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
-            t += (length as f64 / pieces as f64 / speed as f64)
-                .max(joint_step / self.config.max_joint_speed);
+            let midway = (k as f64 - 0.5) * piece;
+            t += (piece / profile(midway)).max(joint_step / self.config.max_joint_speed);
             knots.push((t, q.clone()));
             seed = q;
         }
