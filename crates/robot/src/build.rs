@@ -76,6 +76,16 @@ pub struct WorldBuilder {
 }
 
 impl WorldBuilder {
+    /// The shipped arm with every default, for `grid` (reach is not checked).
+    pub fn builtin(grid: Grid) -> WorldBuilder {
+        WorldBuilder {
+            physics: PhysicsConfig::default(),
+            robot: RobotConfig::default(),
+            model: ArmModel::builtin(),
+            grid,
+        }
+    }
+
     /// Checks a scene's physics for a grid: the robot settings, the arm's URDF (relative to
     /// `scene_dir`), its tool and suction links, and that the arm reaches every cell.
     pub fn new(

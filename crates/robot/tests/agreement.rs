@@ -2,16 +2,10 @@
 //! at least once in physics, and physics agrees with the rules every time.
 
 use tabletop_grid::{Effect, Failure, Grid, Object, State};
-use tabletop_physics::{ArmModel, PhysicsConfig};
-use tabletop_robot::{Agreement, RobotConfig, WorldBuilder, trials};
+use tabletop_robot::{Agreement, WorldBuilder, trials};
 
 fn builder(w: u32, h: u32) -> WorldBuilder {
-    WorldBuilder {
-        physics: PhysicsConfig::default(),
-        robot: RobotConfig::default(),
-        model: ArmModel::builtin(),
-        grid: Grid::new(w, h).unwrap(),
-    }
+    WorldBuilder::builtin(Grid::new(w, h).unwrap())
 }
 
 /// Every outcome name the rules can give.

@@ -2,16 +2,11 @@
 //! dirt as the primitives meet them, and scenes the arm cannot serve.
 
 use tabletop_grid::{Action, Grid, Object as G, State};
-use tabletop_physics::{ArmModel, Breakage, Object, PhysicsConfig};
+use tabletop_physics::{Breakage, Object, PhysicsConfig};
 use tabletop_robot::*;
 
 fn builder(w: u32, h: u32) -> WorldBuilder {
-    WorldBuilder {
-        physics: PhysicsConfig::default(),
-        robot: RobotConfig::default(),
-        model: ArmModel::builtin(),
-        grid: Grid::new(w, h).unwrap(),
-    }
+    WorldBuilder::builtin(Grid::new(w, h).unwrap())
 }
 
 fn round_trip(builder: &WorldBuilder, state: &State) {
