@@ -2,7 +2,7 @@
 //! dirt as the primitives meet them, and scenes the arm cannot serve.
 
 use tabletop_grid::{Action, Grid, Object as G, State};
-use tabletop_physics::{Breakage, Object, PhysicsConfig};
+use tabletop_physics::{Breakage, Object};
 use tabletop_robot::*;
 
 fn builder(w: u32, h: u32) -> WorldBuilder {
