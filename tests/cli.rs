@@ -617,3 +617,29 @@ fn a_grid_policy_plays_in_physics() {
     // The physics carries the policy out exactly as the rules would.
     assert_eq!(json["per_episode"], grid["per_episode"]);
 }
+
+#[test]
+fn the_dataset_of_a_physics_run_matches_the_grid_one() {
+    let dir = temp();
+    let (grid, physics) = (
+        path(dir.path(), "grid.csv"),
+        path(dir.path(), "physics.csv"),
+    );
+    let args = [
+        "dataset",
+        "--scene",
+        "scenes/3x1.toml",
+        "--episodes",
+        "6",
+        "--max-steps",
+        "30",
+        "--seed",
+        "2",
+    ];
+    ok(&[&args[..], &["--out", &grid]].concat());
+    ok(&[&args[..], &["--backend", "physics", "--out", &physics]].concat());
+    assert_eq!(
+        std::fs::read(&grid).unwrap(),
+        std::fs::read(&physics).unwrap()
+    );
+}

@@ -9,6 +9,7 @@ use clap::Args;
 use tabletop_grid::{Action, Effect, Grid, Object, StateCode, Step};
 use tabletop_learn::{EpisodeRecord, Observer};
 
+use crate::backend::AnyEnv;
 use crate::config::LearnArgs;
 use crate::output::{check_new_file, write_atomic};
 use crate::progress::{EpisodeBar, bar};
@@ -78,6 +79,7 @@ impl Observer for Rows {
 
 pub fn run(args: DatasetArgs) -> Result<()> {
     let (loaded, spec) = args.learn.resolve(0)?;
+    let mut env = AnyEnv::new(&args.learn.backend, &loaded, spec.max_steps)?;
     check_new_file(&args.out, args.force)?;
     let progress = bar(spec.episodes as u64, "episodes");
     let mut rows = Rows {
@@ -88,7 +90,7 @@ pub fn run(args: DatasetArgs) -> Result<()> {
         failed: 0,
         progress: EpisodeBar(progress.clone()),
     };
-    let result = spec.run_observed(&mut rows);
+    let result = spec.run_on(&mut env, &mut rows);
     progress.finish_and_clear();
     write_atomic(&args.out, rows.csv.as_bytes())?;
     let steps: u64 = result.records.iter().map(|r| r.steps as u64).sum();
