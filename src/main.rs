@@ -49,6 +49,8 @@ enum Command {
     Bench(cmd::bench::BenchArgs),
     /// Carry every action out in physics from sampled states and compare with the grid rules.
     Check(cmd::check::CheckArgs),
+    /// Play a policy greedily in physics and record it for rerun's viewer.
+    Record(cmd::record::RecordArgs),
 }
 
 fn main() -> ExitCode {
@@ -72,6 +74,7 @@ fn main() -> ExitCode {
         Command::Reproduce(args) => cmd::reproduce::run(args),
         Command::Bench(args) => cmd::bench::run(args),
         Command::Check(args) => cmd::check::run(args),
+        Command::Record(args) => cmd::record::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -15,17 +15,48 @@ fn temp_path(path: &Path) -> PathBuf {
     path.with_file_name(format!(".tmp-{}-{name}", std::process::id()))
 }
 
+/// A file being written under its temporary name: `commit` moves it into place; dropped
+/// uncommitted (an error on the way), it is removed and what was at `path` stays.
+pub struct TempFile {
+    path: PathBuf,
+    temp: PathBuf,
+    committed: bool,
+}
+
+impl TempFile {
+    pub fn new(path: &Path) -> TempFile {
+        TempFile {
+            path: path.to_path_buf(),
+            temp: temp_path(path),
+            committed: false,
+        }
+    }
+
+    /// Where to write.
+    pub fn temp(&self) -> &Path {
+        &self.temp
+    }
+
+    pub fn commit(mut self) -> Result<()> {
+        let moved = std::fs::rename(&self.temp, &self.path);
+        self.committed = moved.is_ok();
+        moved.with_context(|| format!("cannot move {} into place", self.path.display()))
+    }
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.temp);
+        }
+    }
+}
+
 /// Writes `path` through `write`, which receives the temporary path to fill.
 pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let temp = temp_path(path);
-    let result = write(&temp).and_then(|()| {
-        std::fs::rename(&temp, path)
-            .with_context(|| format!("cannot move {} into place", path.display()))
-    });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temp);
-    }
-    result
+    let file = TempFile::new(path);
+    write(file.temp())?;
+    file.commit()
 }
 
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {

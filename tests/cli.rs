@@ -643,3 +643,70 @@ fn the_dataset_of_a_physics_run_matches_the_grid_one() {
         std::fs::read(&physics).unwrap()
     );
 }
+
+#[test]
+fn record_writes_a_recording_and_train_adds_curves() {
+    let dir = temp();
+    let run = path(dir.path(), "run");
+    train(&run, "7", &["--rerun", &path(dir.path(), "train.rrd")]);
+    assert!(dir.path().join("train.rrd").metadata().unwrap().len() > 0);
+    let q = Path::new(&run).join("q.bin").display().to_string();
+    let rrd = path(dir.path(), "demo.rrd");
+    let text = ok(&[
+        "record",
+        "--scene",
+        "scenes/3x1.toml",
+        "--policy",
+        &q,
+        "--episodes",
+        "1",
+        "--out",
+        &rrd,
+    ]);
+    assert!(
+        text.contains("recorded 1 episodes") && text.contains("Final after 15 steps"),
+        "{text}"
+    );
+    let bytes = std::fs::read(&rrd).unwrap();
+    assert!(bytes.len() > 10_000);
+    // Rerun's files start with its magic.
+    assert_eq!(&bytes[..4], b"RRF2");
+    refused(
+        &[
+            "record",
+            "--scene",
+            "scenes/3x1.toml",
+            "--policy",
+            &q,
+            "--out",
+            &rrd,
+        ],
+        "exists",
+    );
+    refused(
+        &[
+            "record",
+            "--scene",
+            "scenes/2x2.toml",
+            "--policy",
+            &q,
+            "--out",
+            &path(dir.path(), "x.rrd"),
+        ],
+        "is for a 3x1 table",
+    );
+    refused(
+        &[
+            "record",
+            "--scene",
+            "scenes/3x1.toml",
+            "--policy",
+            &q,
+            "--rate",
+            "0",
+            "--out",
+            &path(dir.path(), "y.rrd"),
+        ],
+        "--rate",
+    );
+}

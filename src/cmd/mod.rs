@@ -2,6 +2,7 @@ pub mod bench;
 pub mod check;
 pub mod dataset;
 pub mod eval;
+pub mod record;
 pub mod reproduce;
 pub mod states;
 pub mod train;

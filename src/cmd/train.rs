@@ -43,6 +43,71 @@ pub struct TrainArgs {
     /// everything else.
     #[arg(long)]
     resume: bool,
+    /// Also write the learning curves (return, moving average, failures, ε) to this rerun
+    /// recording (`.rrd`).
+    #[arg(long)]
+    rerun: Option<PathBuf>,
+}
+
+/// Watches training: the progress bar, and the learning curves in a recording.
+struct TrainObserver {
+    bar: EpisodeBar,
+    curves: Option<Curves>,
+}
+
+impl tabletop_learn::Observer for TrainObserver {
+    fn on_episode(&mut self, record: &EpisodeRecord) {
+        self.bar.on_episode(record);
+        if let Some(curves) = &mut self.curves {
+            curves.log(record);
+        }
+    }
+}
+
+/// The learning curves of `--rerun`, written to a temporary file and moved into place at the
+/// end (or at an interruption, with the episodes so far).
+struct Curves {
+    recorder: tabletop_record::Recorder,
+    file: crate::output::TempFile,
+    returns: std::collections::VecDeque<f64>,
+    failures: u32,
+    epsilon: f64,
+}
+
+impl Curves {
+    fn create(path: &Path, epsilon: f64) -> Result<Curves> {
+        let file = crate::output::TempFile::new(path);
+        let recorder = tabletop_record::Recorder::save(file.temp(), 30.0)
+            .map_err(|e| anyhow!("--rerun {}: {e}", path.display()))?;
+        Ok(Curves {
+            recorder,
+            file,
+            returns: Default::default(),
+            failures: 0,
+            epsilon,
+        })
+    }
+
+    fn log(&mut self, record: &EpisodeRecord) {
+        self.returns.push_back(record.ret);
+        if self.returns.len() > 20 {
+            self.returns.pop_front();
+        }
+        self.failures += (record.outcome == tabletop_learn::Outcome::Failed) as u32;
+        let average = self.returns.iter().sum::<f64>() / self.returns.len() as f64;
+        let _ = self.recorder.log_training_episode(
+            record.episode,
+            record.ret,
+            average,
+            self.failures,
+            self.epsilon,
+        );
+    }
+
+    fn finish(self) -> Result<()> {
+        self.recorder.flush();
+        self.file.commit()
+    }
 }
 
 /// `summary.json`.
@@ -206,7 +271,22 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let done_before = records.len();
     let progress = bar(spec.episodes as u64, "episodes");
     progress.set_position(done_before as u64);
-    let mut observer = EpisodeBar(progress.clone());
+    let mut curves = match &args.rerun {
+        Some(path) => {
+            // A resumed run rewrites its own recording whole.
+            crate::output::check_new_file(path, args.force || args.resume)?;
+            Some(Curves::create(path, spec.sarsa.epsilon)?)
+        }
+        None => None,
+    };
+    if let Some(curves) = &mut curves {
+        // A resumed run's recording holds the whole run.
+        records.iter().for_each(|r| curves.log(r));
+    }
+    let mut observer = TrainObserver {
+        bar: EpisodeBar(progress.clone()),
+        curves,
+    };
     while learner.episodes() < spec.episodes {
         records.push(learner.run_episode(&mut env, &mut affordances, &mut observer));
         let done = learner.episodes();
@@ -216,6 +296,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
         }
         if stop {
             progress.finish_and_clear();
+            if let Some(curves) = observer.curves.take() {
+                curves.finish()?;
+            }
             bail!(
                 "interrupted after {done} of {} episodes, saved in {}: go on with `tabletop train --resume --out {}`",
                 spec.episodes,
@@ -225,6 +308,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
         }
     }
     progress.finish_and_clear();
+    if let Some(curves) = observer.curves.take() {
+        curves.finish()?;
+    }
     let seconds = started.elapsed().as_secs_f64();
 
     let evaluation = evaluate(

@@ -19,7 +19,10 @@ pub use config::{
 pub use dirt::Dirt;
 pub use error::PhysicsError;
 pub use layout::TableLayout;
-pub use world::{Object, World};
+pub use world::{Object, StepHook, World};
 
 /// rapier's math types, re-exported so that users need not depend on rapier to read poses.
+pub use rapier3d::glamx::EulerRot;
 pub use rapier3d::math::{Pose, Real, Rotation, Vector};
+/// The URDF loader, and through it the `urdf_rs` the arm was parsed with.
+pub use rapier3d_urdf as rapier_urdf;

@@ -62,6 +62,9 @@ struct Grasp {
     joint: ImpulseJointHandle,
 }
 
+/// Called after every step with the world, read-only (to record it, for instance).
+pub type StepHook = Box<dyn FnMut(&World) + Send>;
+
 /// The simulated tabletop.
 pub struct World {
     physics: PhysicsWorld,
@@ -77,6 +80,9 @@ pub struct World {
     contacts: CupContacts,
     names: HashMap<ColliderHandle, String>,
     time: f64,
+    /// Where the controller means the tool point to be, if it says (for recordings).
+    tool_target: Option<Vector>,
+    step_hook: Option<StepHook>,
 }
 
 impl World {
@@ -200,6 +206,8 @@ impl World {
             dirt,
             names,
             time: 0.0,
+            tool_target: None,
+            step_hook: None,
         };
         let ready: Vec<Real> = config.arm.ready_pose.iter().map(|&q| q as Real).collect();
         world.set_arm_positions(&ready);
@@ -472,14 +480,43 @@ impl World {
 
     // --- Stepping ---------------------------------------------------------------------------
 
-    /// Advances the world by one time step, then checks for breakage and wipes dirt.
+    /// Advances the world by one time step, then checks for breakage, wipes dirt and calls the
+    /// step hook.
     pub fn step(&mut self) -> Result<(), PhysicsError> {
         self.physics.step_with_events(&(), &self.contacts);
         self.time += self.config.time_step as f64;
         self.check_finite()?;
         self.judge_cup();
         self.wipe();
+        if let Some(mut hook) = self.step_hook.take() {
+            hook(self);
+            self.step_hook = Some(hook);
+        }
         Ok(())
+    }
+
+    /// Sets (or clears) the function called after every step. It only reads the world, so a
+    /// recording cannot change what the simulation does.
+    pub fn set_step_hook(&mut self, hook: Option<StepHook>) {
+        self.step_hook = hook;
+    }
+
+    /// Where the controller means the tool point to be.
+    pub fn tool_target(&self) -> Option<Vector> {
+        self.tool_target
+    }
+
+    /// Notes where the controller means the tool point to be (it does not move the arm).
+    pub fn set_tool_target(&mut self, target: Option<Vector>) {
+        self.tool_target = target;
+    }
+
+    /// Each arm link with a body: its URDF name and its pose in the world.
+    pub fn link_poses(&self) -> impl Iterator<Item = (&str, Pose)> + '_ {
+        self.arm
+            .links
+            .iter()
+            .map(|(name, body)| (name.as_str(), *self.physics.bodies[*body].position()))
     }
 
     /// Steps for `seconds` of simulated time.

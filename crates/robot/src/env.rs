@@ -6,16 +6,20 @@ use tabletop_grid::{
     Action, ActionMask, Effect, Env, Failure, Grid, Info, Scene, State, StateCode, Status, Step,
     Truncation,
 };
-use tabletop_physics::{Breakage, World};
+use tabletop_physics::{Breakage, StepHook, World};
 
 use crate::arm::ArmKinematics;
 use crate::build::{BuildError, WorldBuilder};
 use crate::discretize::{Verdict, discretize};
 use crate::primitives::{PrimitiveReport, execute};
 
+/// Makes the step hook each new world gets (one per episode).
+pub type HookFactory = Box<dyn FnMut() -> StepHook + Send>;
+
 /// The paper's environment on the physics backend.
 pub struct PhysicsEnv {
     builder: WorldBuilder,
+    hooks: Option<HookFactory>,
     scene: Scene,
     max_steps: u32,
     world: Option<(World, ArmKinematics)>,
@@ -36,6 +40,7 @@ impl PhysicsEnv {
         builder.build(&state)?;
         Ok(PhysicsEnv {
             builder,
+            hooks: None,
             scene,
             max_steps,
             world: None,
@@ -62,6 +67,11 @@ impl PhysicsEnv {
 
     pub fn builder(&self) -> &WorldBuilder {
         &self.builder
+    }
+
+    /// Gives every world from the next reset on a step hook made by `hooks` (to record them).
+    pub fn set_hooks(&mut self, hooks: Option<HookFactory>) {
+        self.hooks = hooks;
     }
 }
 
@@ -101,11 +111,14 @@ impl Env for PhysicsEnv {
     fn reset(&mut self, seed: u64) -> StateCode {
         self.state = self.scene.initial_state(seed);
         // The scene was checked when the environment was made, so its initial states build.
-        let built = self
+        let (mut world, arm) = self
             .builder
             .build(&self.state)
             .expect("the scene's initial states build");
-        self.world = Some(built);
+        if let Some(hooks) = &mut self.hooks {
+            world.set_step_hook(Some(hooks()));
+        }
+        self.world = Some((world, arm));
         self.steps = 0;
         self.last = None;
         self.scene.grid.encode(&self.state)

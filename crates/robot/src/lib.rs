@@ -39,7 +39,7 @@ pub use arm::ArmKinematics;
 pub use build::{BuildError, WorldBuilder, above_cell, check_reach};
 pub use config::RobotConfig;
 pub use discretize::{DiscretizeError, Snapshot, Verdict, discretize, grid_object, physics_object};
-pub use env::{PhysicsEnv, observed_effect};
+pub use env::{HookFactory, PhysicsEnv, observed_effect};
 pub use kinematics::{
     IkError, IkSolver, JacobianSolver, JointLimits, Kinematics, KinematicsError, ToolPose,
     ToolTarget,

@@ -76,6 +76,8 @@ impl<'a> Mover<'a> {
     fn tick(&mut self) -> Result<(), MotionError> {
         let targets: Vec<Real> = self.command.iter().map(|&q| q as Real).collect();
         self.world.set_joint_targets(&targets);
+        let target = self.commanded_tool();
+        self.world.set_tool_target(Some(target));
         for _ in 0..self.steps_per_tick {
             self.world.step()?;
         }

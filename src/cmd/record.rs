@@ -1,0 +1,180 @@
+//! `tabletop record`: a policy played greedily in physics, recorded for rerun's viewer.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::Args;
+use rand::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+use tabletop_grid::{Affordances, Env};
+use tabletop_learn::{Checkpoint, EpsilonGreedy, Method};
+use tabletop_record::{GridStepLog, Recorder};
+use tabletop_robot::PhysicsEnv;
+
+use crate::config::RunConfig;
+use crate::output::TempFile;
+use crate::scene_file;
+
+#[derive(Args)]
+pub struct RecordArgs {
+    /// Scene file, such as scenes/3x1.toml.
+    #[arg(long)]
+    scene: PathBuf,
+    /// A Q-table checkpoint, such as runs/NAME/q.bin (the config.toml beside it, if any, gives
+    /// the method, so that a shielded policy keeps its shield and the recording shows its
+    /// afforded sets).
+    #[arg(long)]
+    policy: PathBuf,
+    /// Episodes to record.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
+    episodes: u32,
+    /// Steps after which an episode is truncated.
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(1..))]
+    max_steps: u32,
+    /// Seed of tie-breaking and random placements.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Frames per simulated second.
+    #[arg(long, default_value_t = 30.0)]
+    rate: f64,
+    /// Recording file (`.rrd`).
+    #[arg(long, conflicts_with_all = ["connect", "spawn"], required_unless_present_any = ["connect", "spawn"])]
+    out: Option<PathBuf>,
+    /// Stream to a running viewer instead (at URL, or rerun's default address).
+    #[arg(long, num_args = 0..=1, default_missing_value = "")]
+    connect: Option<String>,
+    /// Start a viewer (the `rerun` executable on the PATH) and stream to it.
+    #[arg(long)]
+    spawn: bool,
+    /// Replace --out if it exists.
+    #[arg(long)]
+    force: bool,
+}
+
+pub fn run(args: RecordArgs) -> Result<()> {
+    if !(args.rate > 0.0 && args.rate.is_finite()) {
+        bail!(
+            "--rate {} is out of range: expected a positive number of frames per second",
+            args.rate
+        );
+    }
+    let loaded = scene_file::load(&args.scene)?;
+    let policy = args.policy.display().to_string();
+    let bytes =
+        std::fs::read(&args.policy).with_context(|| format!("policy {policy}: cannot read it"))?;
+    let checkpoint = Checkpoint::from_bytes(&bytes).map_err(|e| anyhow!("policy {policy}: {e}"))?;
+    let grid = loaded.scene.grid;
+    if checkpoint.grid != grid {
+        bail!(
+            "policy {policy} is for a {}x{} table, but scene {} is {}: pass a scene of the same size",
+            checkpoint.grid.width(),
+            checkpoint.grid.height(),
+            loaded.source,
+            loaded.size()
+        );
+    }
+    let config_path = args.policy.with_file_name("config.toml");
+    let config = config_path
+        .exists()
+        .then(|| RunConfig::read(&config_path))
+        .transpose()?;
+    let method = config
+        .as_ref()
+        .map_or_else(Method::classic, |c| c.method.clone());
+    let builder = loaded.physics()?;
+    let mut env = PhysicsEnv::new(builder.clone(), loaded.scene, args.max_steps)
+        .map_err(|e| anyhow!("scene {}: {e}", loaded.source))?;
+    if let Some(out) = &args.out {
+        crate::output::check_new_file(out, args.force)?;
+    }
+    // A file is written under a temporary name and moved into place once complete.
+    let file = args.out.as_deref().map(TempFile::new);
+    let recorder = match (&file, &args.connect, args.spawn) {
+        (Some(file), _, _) => Recorder::save(file.temp(), args.rate),
+        (None, Some(url), _) => {
+            Recorder::connect((!url.is_empty()).then_some(url.as_str()), args.rate)
+        }
+        _ => Recorder::spawn(args.rate),
+    }?;
+    let hooks = recorder.clone();
+    env.set_hooks(Some(Box::new(move || hooks.frame_hook())));
+
+    let run_seed = config.as_ref().map_or(0, |c| c.seed);
+    let mut affordances = method.affordances.build_for_run(grid, run_seed);
+    let policy_choice = EpsilonGreedy::new(0.0, method.mode, grid.all_actions());
+    let mut rng = Pcg64Mcg::seed_from_u64(args.seed);
+    let mut global_step = 0u64;
+    let mut outcomes = Vec::new();
+    for episode in 0..args.episodes {
+        let mut s = env.reset(args.seed.wrapping_add(episode as u64));
+        let world = env.world().expect("reset built a world");
+        if episode == 0 {
+            recorder.log_scene(world, &builder.model)?;
+        }
+        recorder.start_episode(episode, world)?;
+        let mut ret = 0.0;
+        for step in 0.. {
+            let row = checkpoint.q.row(s).to_vec();
+            let afforded = affordances.afforded(s);
+            let action = policy_choice
+                .select(&row, s, &mut affordances, &mut rng)
+                .action;
+            global_step += 1;
+            recorder.begin_step(global_step);
+            let result = env.step(action);
+            ret += result.reward as f64;
+            let outcome = match &result.info.truncation {
+                Some(why) => format!("truncated ({why})"),
+                None => result.info.effect.name(),
+            };
+            recorder.log_grid_step(
+                global_step,
+                &GridStepLog {
+                    episode,
+                    step,
+                    action: action.name(),
+                    reward: result.reward,
+                    ret,
+                    q_values: grid
+                        .actions()
+                        .iter()
+                        .map(|a| (a.name(), row[a.index()]))
+                        .collect(),
+                    afforded: grid
+                        .actions()
+                        .iter()
+                        .map(|&a| (a.name(), afforded.contains(a)))
+                        .collect(),
+                    outcome,
+                },
+            )?;
+            if result.terminated || result.truncated {
+                outcomes.push(format!(
+                    "{:?} after {} steps, return {ret:+.2}",
+                    result.info.status,
+                    step + 1
+                ));
+                break;
+            }
+            s = result.observation;
+        }
+    }
+    recorder.flush();
+    if let Some(file) = file {
+        file.commit()?;
+    }
+    let target = match (&args.out, &args.connect) {
+        (Some(out), _) => out.display().to_string(),
+        (None, Some(_)) => "the viewer".into(),
+        _ => "a spawned viewer".into(),
+    };
+    outln!(
+        "recorded {} episodes ({} frames, {} grid steps) of {policy} on {} to {target}: {}",
+        args.episodes,
+        recorder.frames(),
+        global_step,
+        loaded.source,
+        outcomes.join("; ")
+    );
+    Ok(())
+}
