@@ -2,10 +2,12 @@
 //! command-line arguments it is built from.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 use serde::{Deserialize, Serialize};
+use tabletop_grid::Grid;
 use tabletop_learn::{
     AffordanceSpec, DEFAULT_DENSE_BUDGET, Method, Mode, OracleNoise, RunSpec, SarsaConfig,
 };
@@ -54,7 +56,7 @@ impl RunConfig {
     pub fn read(path: &Path) -> Result<RunConfig> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read {}", path.display()))?;
-        let config: RunConfig = toml::from_str(&text)
+        let mut config: RunConfig = toml::from_str(&text)
             .map_err(|e| anyhow!("{}: {}", path.display(), e.message().trim()))?;
         if config.format != CONFIG_FORMAT {
             bail!(
@@ -63,6 +65,11 @@ impl RunConfig {
                 config.format
             );
         }
+        let table = &config.scene.table;
+        let grid = Grid::new(table.width, table.height)
+            .map_err(|e| anyhow!("{}: scene.table: {e}", path.display()))?;
+        load_affordances(&mut config.method, grid)
+            .map_err(|e| anyhow!("{}: method.affordances: {e}", path.display()))?;
         Ok(config)
     }
 
@@ -87,16 +94,40 @@ fn parse_noise(s: &str) -> Result<OracleNoise, String> {
 fn parse_source(s: &str) -> Result<String, String> {
     match s {
         "none" | "oracle" => Ok(s.to_string()),
+        _ if s.strip_prefix("model:").is_some_and(|p| !p.is_empty()) => Ok(s.to_string()),
         _ => Err(format!(
-            "unknown affordance source `{s}`: expected none or oracle"
+            "unknown affordance source `{s}`: expected none, oracle or model:FILE (a model from `tabletop affordances train`)"
         )),
     }
+}
+
+/// Loads a model source's file and works out its afforded sets for every state of `grid`;
+/// other sources need nothing.
+pub fn load_affordances(method: &mut Method, grid: Grid) -> Result<()> {
+    if let AffordanceSpec::Model { path, kind, table } = &mut method.affordances {
+        let model = crate::cmd::affordances::read_model(Path::new(path.as_str()))?;
+        if model.grid() != grid {
+            bail!(
+                "model {path} is for a {}x{} table, but the scene is {}x{}: train a model on a dataset of this table",
+                model.info.width,
+                model.info.height,
+                grid.width(),
+                grid.height()
+            );
+        }
+        *kind = model.kind().name().to_string();
+        *table = Some(Arc::new(
+            model.tabulate().map_err(|e| anyhow!("model {path}: {e}"))?,
+        ));
+    }
+    Ok(())
 }
 
 /// How the agent learns: affordance source and mode.
 #[derive(Args, Clone, Debug)]
 pub struct MethodArgs {
-    /// Affordance source: `none` (classic SARSA) or `oracle` (the true rules, with label noise).
+    /// Affordance source: `none` (classic SARSA), `oracle` (the true rules, with label noise) or
+    /// `model:FILE` (a learned model, from `tabletop affordances train`).
     #[arg(long, default_value = "none", value_parser = parse_source)]
     pub affordances: String,
     /// The oracle's label accuracy, in [0, 1] (the paper's is 0.9).
@@ -118,7 +149,12 @@ impl MethodArgs {
                 accuracy: self.accuracy,
                 noise: self.oracle_noise,
             },
-            _ => AffordanceSpec::None,
+            "none" => AffordanceSpec::None,
+            model => AffordanceSpec::Model {
+                path: model.trim_start_matches("model:").to_string(),
+                kind: String::new(),
+                table: None,
+            },
         };
         if !(0.0..=1.0).contains(&self.accuracy) {
             bail!(
@@ -184,9 +220,11 @@ impl LearnArgs {
             anyhow!("--scene is missing: give a scene file, such as scenes/3x1.toml")
         })?;
         let loaded = crate::scene_file::load(scene)?;
+        let mut method = self.method.method()?;
+        load_affordances(&mut method, loaded.scene.grid)?;
         let spec = RunSpec {
             scene: loaded.scene,
-            method: self.method.method()?,
+            method,
             sarsa: self.sarsa.config()?,
             episodes: self.length.episodes,
             max_steps: self.length.max_steps,

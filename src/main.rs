@@ -51,6 +51,8 @@ enum Command {
     Check(cmd::check::CheckArgs),
     /// Play a policy greedily in physics and record it for rerun's viewer.
     Record(cmd::record::RecordArgs),
+    /// Learned contextual affordances: train a model on a dataset, or evaluate one.
+    Affordances(cmd::affordances::AffordancesArgs),
 }
 
 fn main() -> ExitCode {
@@ -75,6 +77,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => cmd::bench::run(args),
         Command::Check(args) => cmd::check::run(args),
         Command::Record(args) => cmd::record::run(args),
+        Command::Affordances(args) => cmd::affordances::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,41 +3,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn tabletop(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tabletop"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("tabletop runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = tabletop(args);
-    assert!(
-        out.status.success(),
-        "tabletop {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-/// Runs a command that must fail on bad input: exit status 2 and one error line naming `needle`.
-fn refused(args: &[&str], needle: &str) {
-    let out = tabletop(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "tabletop {args:?}: {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
-    assert!(stderr.starts_with("error: "), "{stderr}");
-    assert!(stderr.contains(needle), "`{needle}` not in: {stderr}");
-}
-
-fn temp() -> tempfile::TempDir {
-    tempfile::tempdir().unwrap()
-}
-
-fn path(dir: &Path, name: &str) -> String {
-    dir.join(name).display().to_string()
-}
+mod common;
+use common::{ok, path, refused, tabletop, temp};
 
 fn train(out: &str, seed: &str, extra: &[&str]) -> String {
     let mut args = vec![
@@ -318,7 +285,7 @@ fn dataset_writes_one_row_per_step() {
     assert_eq!(
         lines.next(),
         Some(
-            "state,action,failed,next_state,arm,cup,sponge,held,dirty,action_name,effect,episode,step"
+            "state,action,failed,next_state,arm,cup,sponge,held,dirty,action_name,effect,episode,step,table"
         )
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
@@ -330,7 +297,7 @@ fn dataset_writes_one_row_per_step() {
     }
     assert!(rows.iter().all(|r| r[8].len() == 4 && !r[7].is_empty()));
     // Episodes are numbered in order and each starts at step 0.
-    assert_eq!(rows[0][11..], ["0", "0"]);
+    assert_eq!(rows[0][11..], ["0", "0", "2x2"]);
     assert_eq!(rows.last().unwrap()[11], "39");
     refused(
         &["dataset", "--scene", "scenes/2x2.toml", "--out", &out],

@@ -13,9 +13,13 @@ use crate::scene_file::paper_scene;
 pub struct BenchArgs {
     /// What to measure: `sarsa` (environment steps per second of grid training), `physics`
     /// (physics steps per second, at rest and with the arm moving) or `primitives` (grid
-    /// actions carried out in physics per second).
-    #[arg(default_value = "sarsa", value_parser = ["sarsa", "physics", "primitives"])]
+    /// actions carried out in physics per second) or `affordances` (a learned model's cost
+    /// inside SARSA, beside the oracle's; needs --model).
+    #[arg(default_value = "sarsa", value_parser = ["sarsa", "physics", "primitives", "affordances"])]
     what: String,
+    /// Model file of the affordances benchmark.
+    #[arg(long)]
+    model: Option<std::path::PathBuf>,
     /// Scene of the physics and primitives benchmarks (the built-in 3x1 by default).
     #[arg(long)]
     scene: Option<std::path::PathBuf>,
@@ -53,8 +57,11 @@ struct BenchReport {
 /// selection and updates. Each run is timed on its own; the rate reported is the median over
 /// runs (robust to the machine's other load), beside the overall mean and the best run.
 fn sarsa_case(size: &str, seconds: f64) -> Result<Case> {
+    sarsa_case_with(size, Method::oracle(0.9, Mode::Explore), seconds)
+}
+
+fn sarsa_case_with(size: &str, method: Method, seconds: f64) -> Result<Case> {
     let scene = paper_scene(size)?.scene;
-    let method = Method::oracle(0.9, Mode::Explore);
     let (mut episodes, mut steps, mut rates) = (0u64, 0u64, Vec::new());
     let started = Instant::now();
     while started.elapsed().as_secs_f64() < seconds {
@@ -95,6 +102,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     match args.what.as_str() {
         "physics" => return physics(&args),
         "primitives" => return primitives(&args),
+        "affordances" => return affordances(&args),
         _ => {}
     }
     let cases = ["3x1", "6x1"]
@@ -315,5 +323,97 @@ fn primitives(args: &BenchArgs) -> Result<()> {
             );
         }
     }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct AffordancesReport {
+    benchmark: String,
+    model: String,
+    kind: String,
+    /// Reading the file and working out every reachable state's afforded set, once per model.
+    load_seconds: f64,
+    tabulate_seconds: f64,
+    states: u64,
+    /// One state's actions through the network, uncached (what a query would cost without the
+    /// table), mean over states.
+    uncached_query_microseconds: f64,
+    /// SARSA with the oracle, then with the model's table.
+    cases: Vec<Case>,
+    /// Oracle steps per second over model steps per second (target: under 10).
+    slowdown: f64,
+}
+
+/// A learned model inside SARSA: the one-time cost of tabulating it, the uncached cost of one
+/// query, and whole paper runs with its table against the oracle's.
+fn affordances(args: &BenchArgs) -> Result<()> {
+    let path = args.model.as_ref().ok_or_else(|| {
+        anyhow::anyhow!("bench affordances needs --model FILE (from `tabletop affordances train`)")
+    })?;
+    let started = Instant::now();
+    let model = crate::cmd::affordances::read_model(path)?;
+    let load_seconds = started.elapsed().as_secs_f64();
+    let grid = model.grid();
+    let size = format!("{}x{}", grid.width(), grid.height());
+    let started = Instant::now();
+    let table = model.tabulate()?;
+    let tabulate_seconds = started.elapsed().as_secs_f64();
+    let states: Vec<_> = grid.reachable_states().map(|s| grid.encode(&s)).collect();
+    let sample: Vec<_> = states.iter().step_by((states.len() / 200).max(1)).collect();
+    let started = Instant::now();
+    for &&state in &sample {
+        let pairs: Vec<_> = grid.actions().iter().map(|&a| (state, a)).collect();
+        std::hint::black_box(model.predict_unsafe(&pairs)?);
+    }
+    let uncached = started.elapsed().as_secs_f64() / sample.len() as f64;
+    let learned = Method {
+        affordances: tabletop_learn::AffordanceSpec::Model {
+            path: path.display().to_string(),
+            kind: model.kind().name().to_string(),
+            table: Some(std::sync::Arc::new(table)),
+        },
+        mode: Mode::Explore,
+    };
+    let cases = vec![
+        sarsa_case(&size, args.seconds)?,
+        sarsa_case_with(&size, learned, args.seconds)?,
+    ];
+    let report = AffordancesReport {
+        benchmark: "affordances".into(),
+        model: path.display().to_string(),
+        kind: model.kind().name().into(),
+        load_seconds,
+        tabulate_seconds,
+        states: states.len() as u64,
+        uncached_query_microseconds: uncached * 1e6,
+        slowdown: cases[0].steps_per_second / cases[1].steps_per_second,
+        cases,
+    };
+    if args.json {
+        outln!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    outln!(
+        "{} model {} on {size}: read in {:.3} s, tabulated for {} states in {:.2} s; an uncached query (one state, all actions) takes {:.0} µs",
+        report.kind,
+        report.model,
+        report.load_seconds,
+        report.states,
+        report.tabulate_seconds,
+        report.uncached_query_microseconds
+    );
+    for c in &report.cases {
+        outln!(
+            "{} {}: {:.1} M steps/s, median over {} runs of 1000 episodes",
+            c.scene,
+            c.method,
+            c.steps_per_second / 1e6,
+            c.runs
+        );
+    }
+    outln!(
+        "the model's table makes SARSA {:.2}x slower than the oracle",
+        report.slowdown
+    );
     Ok(())
 }

@@ -1,3 +1,4 @@
+pub mod affordances;
 pub mod bench;
 pub mod check;
 pub mod dataset;

@@ -5,7 +5,16 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use tabletop_report::{ReproduceConfig, reproduce};
+use std::sync::Arc;
+
+use rayon::prelude::*;
+use tabletop_grid::GridEnv;
+use tabletop_learn::{Method, RunSpec};
+use tabletop_models::{Dataset, ModelKind, TrainConfig, TrainReport, evaluate};
+use tabletop_report::{LearnedModel, LearnedModels, ReproduceConfig, reproduce};
+
+use crate::cmd::affordances::{read_model, save_model};
+use crate::cmd::dataset::Rows;
 
 use crate::backend::AnyEnv;
 use crate::config::SarsaArgs;
@@ -48,6 +57,17 @@ pub struct ReproduceArgs {
     backend: String,
     #[command(flatten)]
     sarsa: SarsaArgs,
+    /// Learned affordance models compared beside the oracle, comma separated: mlp, transformer,
+    /// or none. Each is trained on a classic SARSA run's dataset of its table (kept, with the
+    /// models, in --out/models and reused when it matches).
+    #[arg(long, value_delimiter = ',', default_value = "mlp,transformer")]
+    learned: Vec<String>,
+    /// Table sizes that get learned models, among --sizes.
+    #[arg(long, value_delimiter = ',', default_value = "3x1,2x2,3x2")]
+    learned_sizes: Vec<String>,
+    /// Optimiser steps per model [default: those of `tabletop affordances train`].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    model_steps: Option<u64>,
     /// Replace a report already in --out.
     #[arg(long)]
     force: bool,
@@ -73,7 +93,7 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         .cloned()
         .zip(loaded.iter().map(|l| l.scene))
         .collect();
-    let config = ReproduceConfig {
+    let mut config = ReproduceConfig {
         scenes,
         seeds: args.seeds,
         episodes: args.episodes,
@@ -84,7 +104,21 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         dense_budget: tabletop_learn::DEFAULT_DENSE_BUDGET,
         window: args.window as usize,
         backend: args.backend.clone(),
+        learned: Vec::new(),
     };
+    let kinds = learned_kinds(&args.learned)?;
+    for size in &args.learned_sizes {
+        crate::cmd::parse_size(size).map_err(|e| anyhow::anyhow!("--learned-sizes: {e}"))?;
+    }
+    prepare_dir(&args.out, "report.json", args.force)?;
+    let pool = {
+        let mut builder = rayon::ThreadPoolBuilder::new();
+        if let Some(n) = args.threads {
+            builder = builder.num_threads(n);
+        }
+        builder.build().context("cannot start the worker threads")?
+    };
+    config.learned = pool.install(|| learn_models(&args, &config, &kinds))?;
     // Each physics scene is checked (its arm loaded, every cell within reach) once, up front.
     let builders = match args.backend.as_str() {
         "physics" => loaded
@@ -107,14 +141,6 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
             )),
         }
     };
-    prepare_dir(&args.out, "report.json", args.force)?;
-    let pool = {
-        let mut builder = rayon::ThreadPoolBuilder::new();
-        if let Some(n) = args.threads {
-            builder = builder.num_threads(n);
-        }
-        builder.build().context("cannot start the worker threads")?
-    };
 
     let started = Instant::now();
     let runs = config.specs().len();
@@ -136,8 +162,9 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
     outln!(
-        "{runs} runs ({} sizes × 3 methods × {} seeds) in {seconds:.1} s on {} threads",
+        "{runs} runs ({} sizes × {} methods × {} seeds) in {seconds:.1} s on {} threads",
         config.scenes.len(),
+        config.methods().len(),
         config.seeds,
         pool.current_num_threads()
     );
@@ -150,4 +177,116 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
     }
     outln!("\nwrote {}", out.join("report.md").display());
     Ok(())
+}
+
+fn learned_kinds(names: &[String]) -> Result<Vec<ModelKind>> {
+    if names == ["none"] {
+        return Ok(Vec::new());
+    }
+    names
+        .iter()
+        .map(|n| {
+            ModelKind::parse(n).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "--learned `{n}` is not a model kind: expected {} or none",
+                    ModelKind::NAMES
+                )
+            })
+        })
+        .collect()
+}
+
+/// Datasets and models of the learned methods, per kind and size: a classic SARSA run's
+/// dataset of each table (seed 1000, apart from the evaluated seeds), then each kind trained on
+/// it in parallel, or read back from --out/models when it was trained so before.
+fn learn_models(
+    args: &ReproduceArgs,
+    config: &ReproduceConfig,
+    kinds: &[ModelKind],
+) -> Result<Vec<LearnedModels>> {
+    if kinds.is_empty() {
+        return Ok(Vec::new());
+    }
+    let dir = args.out.join("models");
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let learned_at: Vec<usize> = (0..config.scenes.len())
+        .filter(|&i| args.learned_sizes.contains(&config.scenes[i].0))
+        .collect();
+    let datasets: Vec<(usize, Dataset)> = learned_at
+        .iter()
+        .map(|&i| {
+            let (name, scene) = &config.scenes[i];
+            let spec = RunSpec {
+                scene: *scene,
+                method: Method::classic(),
+                sarsa: config.sarsa,
+                episodes: config.episodes,
+                max_steps: config.max_steps,
+                seed: 1000,
+                eval_episodes: 1,
+                dense_budget: config.dense_budget,
+            };
+            let mut rows = Rows::new(scene.grid, None);
+            spec.run_on(&mut GridEnv::new(*scene, spec.max_steps), &mut rows);
+            write_atomic(&dir.join(format!("{name}.csv")), rows.csv.as_bytes())?;
+            Ok((i, rows.dataset()))
+        })
+        .collect::<Result<_>>()?;
+    let jobs: Vec<(ModelKind, usize, &Dataset)> = kinds
+        .iter()
+        .flat_map(|&k| datasets.iter().map(move |(i, d)| (k, *i, d)))
+        .collect();
+    let progress = bar(jobs.len() as u64, "models");
+    let trained: Vec<Result<LearnedModel>> = jobs
+        .par_iter()
+        .map(|&(kind, index, dataset)| {
+            let name = format!("{}-{}.safetensors", config.scenes[index].0, kind.name());
+            let path = dir.join(&name);
+            let mut train_config = TrainConfig::default_for(kind);
+            if let Some(steps) = args.model_steps {
+                train_config.steps = steps as usize;
+            }
+            let cached = read_model(&path).ok().filter(|m| {
+                serde_json::from_value::<TrainReport>(m.info.training.clone()).is_ok_and(|r| {
+                    r.config.steps == train_config.steps && r.rows == dataset.rows.len()
+                }) && m.grid() == dataset.grid
+            });
+            let model = match cached {
+                Some(model) => model,
+                None => {
+                    let model =
+                        tabletop_models::train(kind, dataset, &train_config, &mut |_, _| {})?;
+                    save_model(&model, &path)?;
+                    model
+                }
+            };
+            let e = evaluate(&model, dataset, train_config.split)?;
+            let triple = |c: tabletop_models::Confusion| (c.accuracy(), c.precision(), c.recall());
+            progress.inc(1);
+            Ok(LearnedModel {
+                path: format!("models/{name}"),
+                table: Arc::new(model.tabulate()?),
+                parameters: model.info.parameters,
+                file_bytes: std::fs::metadata(&path)?.len(),
+                dataset_rows: dataset.rows.len(),
+                held_out: triple(e.held_out),
+                all_states: triple(e.all_states),
+            })
+        })
+        .collect();
+    progress.finish_and_clear();
+    let mut trained = trained.into_iter();
+    kinds
+        .iter()
+        .map(|kind| {
+            let mut models = vec![None; config.scenes.len()];
+            for &i in &learned_at {
+                models[i] = Some(trained.next().expect("one per job")?);
+            }
+            Ok(LearnedModels {
+                kind: kind.name().to_string(),
+                models,
+            })
+        })
+        .collect()
 }

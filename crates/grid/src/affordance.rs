@@ -40,3 +40,56 @@ impl Affordances for NoAffordances {
         self.all
     }
 }
+
+/// Afforded sets worked out in advance for every state of a table (from a learned model, say),
+/// so that a query inside SARSA is one lookup. States left out afford every action.
+#[derive(Clone, PartialEq, Eq)]
+pub struct AffordanceTable {
+    grid: Grid,
+    /// One mask per state code.
+    masks: Vec<u8>,
+}
+
+impl AffordanceTable {
+    /// A table affording every action everywhere, to be filled with [`AffordanceTable::set`].
+    /// `None` when the grid's codes are too many to hold one byte each (over 2^28).
+    pub fn new(grid: Grid) -> Option<AffordanceTable> {
+        let states = usize::try_from(grid.state_count())
+            .ok()
+            .filter(|&n| n <= 1 << 28)?;
+        Some(AffordanceTable {
+            grid,
+            masks: vec![grid.all_actions().bits(); states],
+        })
+    }
+
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+
+    pub fn set(&mut self, state: StateCode, afforded: ActionMask) {
+        self.masks[state.0 as usize] = afforded.intersect(self.grid.all_actions()).bits();
+    }
+
+    pub fn get(&self, state: StateCode) -> ActionMask {
+        ActionMask::from_bits(self.masks[state.0 as usize])
+    }
+}
+
+impl std::fmt::Debug for AffordanceTable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "AffordanceTable({}x{})",
+            self.grid.width(),
+            self.grid.height()
+        )
+    }
+}
+
+impl Affordances for AffordanceTable {
+    #[inline]
+    fn afforded(&mut self, state: StateCode) -> ActionMask {
+        self.get(state)
+    }
+}

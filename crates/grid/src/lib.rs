@@ -17,7 +17,7 @@ mod scene;
 mod state;
 
 pub use action::{Action, ActionMask};
-pub use affordance::{Affordances, NoAffordances};
+pub use affordance::{AffordanceTable, Affordances, NoAffordances};
 pub use env::{Env, GridEnv, Info, Step, Truncation};
 pub use error::GridError;
 pub use grid::{Grid, MAX_CELLS, MAX_SIDE};

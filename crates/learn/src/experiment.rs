@@ -39,11 +39,12 @@ impl Method {
         }
     }
 
-    /// `classic`, `affordances (explore)`, `affordances (shield)`.
+    /// `classic`, `affordances (explore)`, `affordances (shield)`, `mlp (explore)`.
     pub fn label(&self) -> String {
-        match self.affordances {
+        match &self.affordances {
             AffordanceSpec::None => "classic".into(),
-            _ => format!("affordances ({})", self.mode.name()),
+            AffordanceSpec::Oracle { .. } => format!("affordances ({})", self.mode.name()),
+            AffordanceSpec::Model { kind, .. } => format!("{kind} ({})", self.mode.name()),
         }
     }
 }

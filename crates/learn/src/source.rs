@@ -1,8 +1,10 @@
 //! Affordance sources chosen at run time, behind one [`Affordances`] type.
 
+use std::sync::Arc;
+
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
-use tabletop_grid::{ActionMask, Affordances, Grid, NoAffordances, StateCode};
+use tabletop_grid::{ActionMask, AffordanceTable, Affordances, Grid, NoAffordances, StateCode};
 
 use crate::oracle::{Oracle, OracleNoise};
 use crate::sarsa::AFFORDANCE_STREAM;
@@ -16,6 +18,15 @@ pub enum AffordanceSpec {
     None,
     /// The true rules with label accuracy `accuracy`.
     Oracle { accuracy: f64, noise: OracleNoise },
+    /// A learned model's predictions, read from the model file at `path` and worked out for
+    /// every state before the run (`table`, which the caller fills: this crate reads no files).
+    Model {
+        path: String,
+        /// The model's kind, as its file says: `mlp`, `transformer`.
+        kind: String,
+        #[serde(skip)]
+        table: Option<Arc<AffordanceTable>>,
+    },
 }
 
 impl AffordanceSpec {
@@ -36,6 +47,7 @@ impl AffordanceSpec {
             AffordanceSpec::Oracle { accuracy, noise } => {
                 format!("oracle {accuracy} {}", noise.name())
             }
+            AffordanceSpec::Model { path, kind, .. } => format!("model {kind} {path}"),
         }
     }
 
@@ -45,11 +57,21 @@ impl AffordanceSpec {
     }
 
     /// The source on `grid`; `seed` fixes an oracle's wrong labels.
+    ///
+    /// # Panics
+    /// If a model's table was not filled in, or is for another grid.
     pub fn build(&self, grid: Grid, seed: u64) -> AffordanceSource {
-        match *self {
+        match self {
             AffordanceSpec::None => AffordanceSource::None(NoAffordances::new(&grid)),
-            AffordanceSpec::Oracle { accuracy, noise } => {
+            &AffordanceSpec::Oracle { accuracy, noise } => {
                 AffordanceSource::Oracle(Oracle::new(grid, accuracy, noise, seed))
+            }
+            AffordanceSpec::Model { path, table, .. } => {
+                let table = table
+                    .clone()
+                    .unwrap_or_else(|| panic!("model {path} was not loaded before the run"));
+                assert_eq!(table.grid(), grid, "model {path} is for another table");
+                AffordanceSource::Table(table)
             }
         }
     }
@@ -60,6 +82,8 @@ impl AffordanceSpec {
 pub enum AffordanceSource {
     None(NoAffordances),
     Oracle(Oracle),
+    /// Afforded sets worked out in advance (a learned model's), shared between runs.
+    Table(Arc<AffordanceTable>),
     /// Any other source, such as a learned model.
     Other(Box<dyn Affordances + Send>),
 }
@@ -87,6 +111,7 @@ impl Affordances for AffordanceSource {
         match self {
             AffordanceSource::None(s) => s.afforded(state),
             AffordanceSource::Oracle(s) => s.afforded(state),
+            AffordanceSource::Table(s) => s.get(state),
             AffordanceSource::Other(s) => s.afforded(state),
         }
     }

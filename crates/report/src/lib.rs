@@ -8,6 +8,6 @@ mod reproduce;
 pub use markdown::Table;
 pub use plot::{Curve, Figure, PlotError, Stroke};
 pub use reproduce::{
-    MethodReport, PAPER_EVALUATION, PaperReport, ReproduceConfig, SizeReport, TableIIIRow,
-    reproduce, thousands,
+    LearnedModel, LearnedModels, MethodReport, PAPER_EVALUATION, PaperReport, ReproduceConfig,
+    SizeReport, TableIIIRow, reproduce, thousands,
 };

@@ -1,10 +1,13 @@
 //! The paper's experiment grid: every table size × {classic, affordances (explore), affordances
 //! (shield)} × seeds, run in parallel, summarised as its tables and Figure 2.
 
+use std::sync::Arc;
+
 use serde::Serialize;
-use tabletop_grid::{Env, Scene};
+use tabletop_grid::{AffordanceTable, Env, Scene};
 use tabletop_learn::{
-    MeanStd, Method, Mode, RunSpec, SarsaConfig, TrainingSummary, moving_average, run_all_on,
+    AffordanceSpec, MeanStd, Method, Mode, RunSpec, SarsaConfig, TrainingSummary, moving_average,
+    run_all_on,
 };
 
 use crate::markdown::Table;
@@ -42,23 +45,84 @@ pub struct ReproduceConfig {
     pub window: usize,
     /// `grid` or `physics`: what stepped the environment.
     pub backend: String,
+    /// Learned affordance models, one entry per kind.
+    pub learned: Vec<LearnedModels>,
+}
+
+/// The models of one kind (`mlp`, `transformer`), per table size, with how good each is.
+#[derive(Clone, Debug, Serialize)]
+pub struct LearnedModels {
+    pub kind: String,
+    /// Per scene of the config, in its order: the model, where one was trained.
+    pub models: Vec<Option<LearnedModel>>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct LearnedModel {
+    /// The model file, relative to the report.
+    pub path: String,
+    #[serde(skip)]
+    pub table: Arc<AffordanceTable>,
+    pub parameters: usize,
+    pub file_bytes: u64,
+    /// Dataset rows it was trained and judged on.
+    pub dataset_rows: usize,
+    /// Accuracy, precision and recall of "unsafe" on the dataset's held-out states.
+    pub held_out: (f64, f64, f64),
+    /// The same over every pair of every reachable state, against the rules.
+    pub all_states: (f64, f64, f64),
 }
 
 impl ReproduceConfig {
-    /// The three methods compared, in report order.
-    pub fn methods(&self) -> [Method; 3] {
-        [
+    /// The methods compared, in report order: classic, the oracle (explore, shield), then each
+    /// learned kind (explore, shield).
+    pub fn methods(&self) -> Vec<Method> {
+        let mut methods = vec![
             Method::classic(),
             Method::oracle(self.accuracy, Mode::Explore),
             Method::oracle(self.accuracy, Mode::Shield),
-        ]
+        ];
+        for learned in &self.learned {
+            for mode in [Mode::Explore, Mode::Shield] {
+                methods.push(Method {
+                    affordances: AffordanceSpec::Model {
+                        path: String::new(),
+                        kind: learned.kind.clone(),
+                        table: None,
+                    },
+                    mode,
+                });
+            }
+        }
+        methods
+    }
+
+    /// The methods run on the scene at `index`: a learned one only where its model exists.
+    pub fn methods_for(&self, index: usize) -> Vec<Option<Method>> {
+        let learned = self.learned.iter().flat_map(|l| [l, l]);
+        self.methods()
+            .into_iter()
+            .zip(std::iter::repeat_n(None, 3).chain(learned.map(Some)))
+            .map(|(mut method, learned)| {
+                let Some(learned) = learned else {
+                    return Some(method);
+                };
+                let model = learned.models.get(index)?.as_ref()?;
+                method.affordances = AffordanceSpec::Model {
+                    path: model.path.clone(),
+                    kind: learned.kind.clone(),
+                    table: Some(model.table.clone()),
+                };
+                Some(method)
+            })
+            .collect()
     }
 
     /// Every run, grouped by scene, then method, then seed.
     pub fn specs(&self) -> Vec<RunSpec> {
         let mut specs = Vec::new();
-        for (_, scene) in &self.scenes {
-            for method in self.methods() {
+        for (index, (_, scene)) in self.scenes.iter().enumerate() {
+            for method in self.methods_for(index).into_iter().flatten() {
                 for seed in 0..self.seeds as u64 {
                     specs.push(RunSpec {
                         scene: *scene,
@@ -107,7 +171,8 @@ pub struct MethodReport {
 #[derive(Clone, Debug, Serialize)]
 pub struct SizeReport {
     pub size: String,
-    pub methods: Vec<MethodReport>,
+    /// In the order of [`ReproduceConfig::methods`]; none where the method was not run.
+    pub methods: Vec<Option<MethodReport>>,
     /// The paper's (classic, affordances) evaluation, where it gives one.
     pub paper_evaluation: Option<(PaperFigure, PaperFigure)>,
 }
@@ -154,11 +219,18 @@ pub fn reproduce<E: Env>(
     let sizes = config
         .scenes
         .iter()
-        .map(|(name, scene)| {
+        .enumerate()
+        .map(|(index, (name, scene))| {
             let methods = config
-                .methods()
+                .methods_for(index)
                 .iter()
-                .map(|method| method_report(method, runs.next().expect("one chunk per method")))
+                .map(|method| {
+                    let method = method.as_ref()?;
+                    Some(method_report(
+                        method,
+                        runs.next().expect("one chunk per method"),
+                    ))
+                })
                 .collect();
             let (w, h) = (scene.grid.width(), scene.grid.height());
             SizeReport {
@@ -259,7 +331,11 @@ impl PaperReport {
         let mut t = Table::new(header);
         for size in &self.sizes {
             let mut row = vec![size.size.clone()];
-            row.extend(size.methods.iter().map(|m| m.evaluation.to_string()));
+            row.extend(
+                size.methods
+                    .iter()
+                    .map(|m| cell_of(m, &|m| m.evaluation.to_string())),
+            );
             match size.paper_evaluation {
                 Some((classic, aff)) => {
                     row.push(format!("{:.2} ± {:.2}", classic.0, classic.1));
@@ -278,7 +354,7 @@ impl PaperReport {
             let mut t = Table::new(header);
             for size in &self.sizes {
                 let mut row = vec![size.size.clone()];
-                row.extend(size.methods.iter().map(cell));
+                row.extend(size.methods.iter().map(|m| cell_of(m, cell)));
                 t.row(row);
             }
             md += &t.render();
@@ -312,6 +388,10 @@ impl PaperReport {
             &|m| format!("{:.0}", m.restricted_explorations.mean),
         );
 
+        if !c.learned.is_empty() {
+            md += &self.learned_markdown();
+        }
+
         md += &format!(
             "\n## Figure 2: average collected reward during training\n\nMoving average over {} \
              episodes, mean over seeds; the band is ± one standard deviation across seeds.\n\n",
@@ -330,6 +410,7 @@ impl PaperReport {
             .methods
             .iter()
             .enumerate()
+            .filter_map(|(i, m)| Some((i, m.as_ref()?)))
             .map(|(i, m)| {
                 let lower = m
                     .curve_mean
@@ -345,7 +426,12 @@ impl PaperReport {
                     .collect();
                 Curve {
                     band: Some((lower, upper)),
-                    ..Curve::line(m.method.clone(), i, strokes[i % 3], m.curve_mean.clone())
+                    ..Curve::line(
+                        m.method.clone(),
+                        i % 5,
+                        strokes[i % 3],
+                        m.curve_mean.clone(),
+                    )
                 }
             })
             .collect();
@@ -359,6 +445,81 @@ impl PaperReport {
             curves,
             y_range: Some((-1.6, 1.1)),
         }
+    }
+}
+
+/// A table cell: the method's figure, or a dash where it was not run.
+fn cell_of(m: &Option<MethodReport>, cell: &dyn Fn(&MethodReport) -> String) -> String {
+    m.as_ref().map_or_else(|| "–".to_string(), cell)
+}
+
+impl PaperReport {
+    /// The learned-affordances section: each model's quality, then training failures and
+    /// final return beside no affordances and the oracle.
+    fn learned_markdown(&self) -> String {
+        let c = &self.config;
+        let mut md = String::from("\n## Learned affordances\n\n");
+        md += "Each model is trained on the dataset of a classic SARSA run of its table (seed \
+               1000, not one of the evaluated seeds), on the states of a split by state; \
+               held-out figures are on the other states' (state, action) pairs, \"all states\" \
+               on every pair of every reachable state against the rules. \"Unsafe\" is the \
+               positive class.\n\n";
+        let mut t = Table::new([
+            "Dimensions",
+            "model",
+            "parameters",
+            "file",
+            "dataset rows",
+            "held-out accuracy",
+            "precision",
+            "recall",
+            "all-states accuracy",
+            "precision",
+            "recall",
+        ]);
+        let pct = |v: f64| format!("{:.1}%", 100.0 * v);
+        for learned in &c.learned {
+            for ((size, _), model) in c.scenes.iter().zip(&learned.models) {
+                let Some(m) = model else { continue };
+                t.row([
+                    size.clone(),
+                    learned.kind.clone(),
+                    thousands(m.parameters as u64),
+                    format!("{:.2} MB", m.file_bytes as f64 / 1e6),
+                    thousands(m.dataset_rows as u64),
+                    pct(m.held_out.0),
+                    pct(m.held_out.1),
+                    pct(m.held_out.2),
+                    pct(m.all_states.0),
+                    pct(m.all_states.1),
+                    pct(m.all_states.2),
+                ]);
+            }
+        }
+        md += &t.render();
+        md +=
+            "\nTraining failures per run and greedy return (mean ± std), by affordance source:\n\n";
+        let labels: Vec<String> = c.methods().iter().map(Method::label).collect();
+        let mut header = vec!["Dimensions".to_string()];
+        header.extend(labels);
+        let mut t = Table::new(header);
+        for size in &self.sizes {
+            if size.methods.iter().skip(3).all(Option::is_none) {
+                continue;
+            }
+            let mut row = vec![size.size.clone()];
+            row.extend(size.methods.iter().map(|m| {
+                cell_of(m, &|m| {
+                    format!(
+                        "{:.0} failures, return {}",
+                        m.training_failures.mean, m.evaluation
+                    )
+                })
+            }));
+            t.row(row);
+        }
+        md += &t.render();
+        md
     }
 }
 

@@ -1,0 +1,37 @@
+//! A split of the dataset by state: a state is in the test set or the training set, with all
+//! its rows, so that test states are never seen in training.
+
+use serde::{Deserialize, Serialize};
+use tabletop_grid::StateCode;
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StateSplit {
+    /// Fraction of states held out, in (0, 1).
+    pub test_fraction: f64,
+    pub seed: u64,
+}
+
+impl Default for StateSplit {
+    fn default() -> StateSplit {
+        StateSplit {
+            test_fraction: 0.2,
+            seed: 0,
+        }
+    }
+}
+
+impl StateSplit {
+    /// Whether `state` is held out: a hash of (seed, state), so the split needs no list and
+    /// is the same for every model and dataset of a table.
+    pub fn is_test(&self, state: StateCode) -> bool {
+        let h = splitmix64(self.seed ^ splitmix64(state.0));
+        ((h >> 11) as f64 / (1u64 << 53) as f64) < self.test_fraction
+    }
+}
+
+fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}

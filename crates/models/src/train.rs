@@ -1,0 +1,303 @@
+//! Training either model on the training states of a dataset.
+
+use std::time::Instant;
+
+use candle_core::Tensor;
+use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+
+use crate::dataset::Dataset;
+use crate::error::ModelError;
+use crate::model::{AffordanceModel, ModelKind};
+use crate::split::StateSplit;
+use crate::transformer::{Token, binary_cross_entropy, serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Optimiser steps.
+    pub steps: usize,
+    /// Examples per step: (state, action) pairs for the MLP, windows for the transformer.
+    pub batch: usize,
+    pub learning_rate: f64,
+    pub weight_decay: f64,
+    pub seed: u64,
+    pub split: StateSplit,
+    /// The decision threshold on the failure probability; `None` picks the one that best
+    /// separates the training states' unsafe pairs from their safe ones (balanced accuracy).
+    pub threshold: Option<f32>,
+    /// The network's shape, as JSON (`MlpConfig`, `TransformerConfig`); null for the default.
+    pub network: serde_json::Value,
+}
+
+impl TrainConfig {
+    /// Defaults that reach the targets on 3x1, 2x2 and 3x2 in well under a minute (MLP)
+    /// and a few minutes (transformer) on two cores.
+    pub fn default_for(kind: ModelKind) -> TrainConfig {
+        let (steps, batch, learning_rate) = match kind {
+            ModelKind::Mlp => (3000, 256, 1e-3),
+            ModelKind::Transformer => (1500, 32, 3e-3),
+        };
+        TrainConfig {
+            steps,
+            batch,
+            learning_rate,
+            weight_decay: 1e-4,
+            seed: 0,
+            split: StateSplit::default(),
+            threshold: None,
+            network: serde_json::Value::Null,
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        if self.steps == 0 || self.batch == 0 {
+            return Err("steps and batch must be positive".into());
+        }
+        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
+            return Err(format!(
+                "learning rate {} must be positive",
+                self.learning_rate
+            ));
+        }
+        if let Some(t) = self.threshold
+            && !(0.0..=1.0).contains(&t)
+        {
+            return Err(format!(
+                "threshold {t} is out of range: expected a number in [0, 1]"
+            ));
+        }
+        if !(self.split.test_fraction > 0.0 && self.split.test_fraction < 1.0) {
+            return Err(format!(
+                "test fraction {} is out of range: expected a number in (0, 1)",
+                self.split.test_fraction
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What training did, saved in the model file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainReport {
+    pub config: TrainConfig,
+    pub rows: usize,
+    pub training_states: usize,
+    pub held_out_states: usize,
+    /// Distinct (state, action) pairs of the training states.
+    pub examples: usize,
+    /// How much a failure counts against a safe step in the loss.
+    pub failure_weight: f32,
+    pub seconds: f64,
+    /// Loss every `loss_every` steps (the mean since the last).
+    pub loss_every: usize,
+    pub losses: Vec<f32>,
+}
+
+/// Trains a fresh model of `kind` on the dataset's training states; `progress` hears each step
+/// and its loss.
+pub fn train(
+    kind: ModelKind,
+    dataset: &Dataset,
+    config: &TrainConfig,
+    progress: &mut dyn FnMut(usize, f32),
+) -> Result<AffordanceModel, ModelError> {
+    config.validate().map_err(ModelError::Mismatch)?;
+    let started = Instant::now();
+    let grid = dataset.grid;
+    let split = config.split;
+    let mut states: Vec<_> = dataset.rows.iter().map(|r| r.state).collect();
+    states.sort_by_key(|s| s.0);
+    states.dedup();
+    let held_out_states = states.iter().filter(|&&s| split.is_test(s)).count();
+    let network = match &config.network {
+        serde_json::Value::Null => match kind {
+            ModelKind::Mlp => serde_json::to_value(crate::MlpConfig::default()),
+            ModelKind::Transformer => serde_json::to_value(crate::TransformerConfig::default()),
+        }
+        .expect("serializable"),
+        v => v.clone(),
+    };
+    let mut model = AffordanceModel::fresh(kind, grid, network, config.seed)?;
+    let mut optimiser = AdamW::new(
+        model.params().vars(),
+        ParamsAdamW {
+            lr: config.learning_rate,
+            weight_decay: config.weight_decay,
+            ..Default::default()
+        },
+    )?;
+    let mut rng = Pcg64Mcg::seed_from_u64(config.seed ^ 0x5EED);
+    let loss_every = (config.steps / 100).max(1);
+    let mut losses = Vec::new();
+    let mut window_sum = 0.0f64;
+    let mut record = |step: usize, loss: f32, progress: &mut dyn FnMut(usize, f32)| {
+        window_sum += loss as f64;
+        if (step + 1) % loss_every == 0 {
+            losses.push((window_sum / loss_every as f64) as f32);
+            window_sum = 0.0;
+        }
+        progress(step, loss);
+    };
+    // Warm up for 5% of the steps, then decay to a tenth along a cosine.
+    let rate = |step: usize| {
+        let warmup = (config.steps / 20).max(1);
+        let base = config.learning_rate;
+        if step < warmup {
+            base * (step + 1) as f64 / warmup as f64
+        } else {
+            let t = (step - warmup) as f64 / (config.steps - warmup).max(1) as f64;
+            base * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * t).cos()))
+        }
+    };
+    let (examples, failure_weight) = match kind {
+        ModelKind::Mlp => {
+            let pairs: Vec<_> = dataset
+                .pairs()
+                .into_iter()
+                .filter(|&(s, _, _)| !split.is_test(s))
+                .collect();
+            if pairs.is_empty() {
+                return Err(ModelError::Mismatch(
+                    "the dataset has no training states left after the split".into(),
+                ));
+            }
+            let failed = pairs.iter().filter(|p| p.2).count().max(1);
+            let weight = ((pairs.len() - failed) as f32 / failed as f32).clamp(1.0, 20.0);
+            let mlp = model.mlp().expect("an MLP");
+            let all: Vec<_> = pairs.iter().map(|&(s, a, _)| (s, a)).collect();
+            let inputs = mlp.inputs(&all)?;
+            let labels: Vec<f32> = pairs.iter().map(|p| p.2 as u8 as f32).collect();
+            let weights: Vec<f32> = pairs
+                .iter()
+                .map(|p| if p.2 { weight } else { 1.0 })
+                .collect();
+            let labels = Tensor::from_vec(labels, pairs.len(), inputs.device())?;
+            let weights = Tensor::from_vec(weights, pairs.len(), inputs.device())?;
+            let batch = config.batch.min(pairs.len());
+            for step in 0..config.steps {
+                let index: Vec<u32> = (0..batch)
+                    .map(|_| rng.random_range(0..pairs.len()) as u32)
+                    .collect();
+                let index = Tensor::from_vec(index, batch, inputs.device())?;
+                let x = inputs.index_select(&index, 0)?;
+                let y = labels.index_select(&index, 0)?;
+                let w = weights.index_select(&index, 0)?;
+                let logits = mlp.logits(&x)?;
+                let loss = ((binary_cross_entropy(&logits, &y)? * &w)?.sum_all()?
+                    / w.sum_all()?.to_scalar::<f32>()? as f64)?;
+                optimiser.set_learning_rate(rate(step));
+                optimiser.backward_step(&loss)?;
+                record(step, loss.to_scalar::<f32>()?, progress);
+            }
+            (pairs.len(), weight)
+        }
+        ModelKind::Transformer => {
+            let transformer = model.transformer().expect("a transformer");
+            let context = transformer.config().context;
+            let sequences = serialize(dataset, |s| split.is_test(s));
+            // Each window ends on an action and the token after it, the query SARSA makes, after
+            // a random stretch of history. The (state, action) pair is drawn uniformly over the
+            // distinct pairs seen, so that a failure tried once weighs as much as a safe step
+            // taken a thousand times (as the MLP's distinct labelled pairs do).
+            let mut ends: std::collections::BTreeMap<(u64, usize), Vec<(usize, usize)>> =
+                Default::default();
+            for (i, (tokens, targets)) in sequences.iter().enumerate() {
+                for p in (1..(*targets).min(tokens.len() - 1)).step_by(2) {
+                    if let (Token::State(s), Token::Action(a)) = (tokens[p - 1], tokens[p]) {
+                        ends.entry((s.0, a.index())).or_default().push((i, p));
+                    }
+                }
+            }
+            let ends: Vec<Vec<(usize, usize)>> = ends.into_values().collect();
+            if ends.is_empty() {
+                return Err(ModelError::Mismatch(
+                    "the dataset has no training episodes left after the split".into(),
+                ));
+            }
+            let failing = ends
+                .iter()
+                .filter(|e| {
+                    let (i, p) = e[0];
+                    sequences[i].0[p + 1] == Token::Failed
+                })
+                .count()
+                .max(1);
+            let weight =
+                ((ends.len() - failing.min(ends.len())) as f32 / failing as f32).clamp(1.0, 20.0);
+            let max_history = (context - 3) / 2;
+            for step in 0..config.steps {
+                let windows: Vec<(&[Token], usize)> = (0..config.batch)
+                    .map(|_| {
+                        let occurrences = &ends[rng.random_range(0..ends.len())];
+                        let (i, p) = occurrences[rng.random_range(0..occurrences.len())];
+                        let history = rng.random_range(0..=max_history);
+                        let start = (p - 1).saturating_sub(2 * history);
+                        let (tokens, targets) = &sequences[i];
+                        (&tokens[start..p + 2], targets.saturating_sub(start))
+                    })
+                    .collect();
+                let batch = transformer.batch(&windows, Some(weight))?;
+                let loss = transformer.loss(&batch)?;
+                optimiser.set_learning_rate(rate(step));
+                optimiser.backward_step(&loss)?;
+                record(step, loss.to_scalar::<f32>()?, progress);
+            }
+            (ends.len(), weight)
+        }
+    };
+    model.info.threshold = match config.threshold {
+        Some(t) => t,
+        None => calibrate(&model, dataset, split)?,
+    };
+    let report = TrainReport {
+        config: config.clone(),
+        rows: dataset.rows.len(),
+        training_states: states.len() - held_out_states,
+        held_out_states,
+        examples,
+        failure_weight,
+        seconds: started.elapsed().as_secs_f64(),
+        loss_every,
+        losses,
+    };
+    model.info.training = serde_json::to_value(&report).expect("serializable");
+    Ok(model)
+}
+
+/// The threshold that best separates the training states' distinct unsafe pairs from their safe
+/// ones: the highest balanced accuracy, a quarter of the way into the candidates that reach it
+/// (leaning to the low side, which flags more pairs unsafe: a missed failure costs more).
+fn calibrate(
+    model: &AffordanceModel,
+    dataset: &Dataset,
+    split: StateSplit,
+) -> Result<f32, ModelError> {
+    let pairs: Vec<_> = dataset
+        .pairs()
+        .into_iter()
+        .filter(|&(s, _, _)| !split.is_test(s))
+        .collect();
+    let probabilities =
+        model.failure_probabilities(&pairs.iter().map(|&(s, a, _)| (s, a)).collect::<Vec<_>>())?;
+    let unsafe_count = pairs.iter().filter(|p| p.2).count();
+    if unsafe_count == 0 || unsafe_count == pairs.len() {
+        return Ok(0.5);
+    }
+    let candidates: Vec<f32> = (1..100).map(|i| i as f32 / 100.0).collect();
+    let score = |t: f32| {
+        let mut c = crate::eval::Confusion::default();
+        for (p, pair) in probabilities.iter().zip(&pairs) {
+            c.add(*p >= t, pair.2);
+        }
+        let tnr = c.true_safe as f64 / (c.true_safe + c.false_unsafe).max(1) as f64;
+        c.recall() + tnr
+    };
+    let scores: Vec<f64> = candidates.iter().map(|&t| score(t)).collect();
+    let best = scores.iter().copied().fold(f64::MIN, f64::max);
+    let best_at: Vec<usize> = (0..scores.len())
+        .filter(|&i| scores[i] >= best - 1e-12)
+        .collect();
+    Ok(candidates[best_at[best_at.len() / 4]])
+}

@@ -1,0 +1,385 @@
+//! `tabletop affordances train|eval`: learned contextual affordances from a dataset.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::{Args, Subcommand};
+use serde::Serialize;
+use tabletop_models::{
+    AffordanceModel, Confusion, Dataset, Evaluation, MlpConfig, ModelKind, StateSplit, TrainConfig,
+    TrainReport, TransformerConfig, evaluate,
+};
+use tabletop_report::{Curve, Figure, Stroke, Table};
+
+use crate::output::{check_new_file, write_atomic, write_atomic_with};
+use crate::progress::bar;
+
+#[derive(Args)]
+pub struct AffordancesArgs {
+    #[command(subcommand)]
+    command: AffordancesCommand,
+}
+
+#[derive(Subcommand)]
+enum AffordancesCommand {
+    /// Train a model on a dataset's training states and save it (with its loss curve).
+    Train(TrainArgs),
+    /// Accuracy, precision and recall of "unsafe" on a dataset's held-out states.
+    Eval(EvalArgs),
+}
+
+#[derive(Args)]
+pub struct TrainArgs {
+    /// `mlp` (the paper's feed-forward network) or `transformer` (decoder-only).
+    #[arg(long, value_parser = parse_kind)]
+    model: ModelKind,
+    /// A dataset written by `tabletop dataset`.
+    #[arg(long)]
+    data: PathBuf,
+    /// The model file (`.safetensors`); the loss curve goes beside it as `<name>.loss.png`.
+    #[arg(long)]
+    out: PathBuf,
+    /// Optimiser steps [default: 3000 for mlp, 1500 for transformer].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: Option<u64>,
+    /// Examples per step: pairs for mlp, windows for transformer [default: 256, 32].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    batch: Option<u64>,
+    /// Peak learning rate (AdamW, warm-up then cosine decay) [default: 1e-3 for mlp, 3e-3 for
+    /// transformer].
+    #[arg(long)]
+    learning_rate: Option<f64>,
+    /// Seed of the weights and of the batches.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Fraction of the dataset's states held out of training.
+    #[arg(long, default_value_t = 0.2)]
+    test_fraction: f64,
+    /// Seed of the split by state.
+    #[arg(long, default_value_t = 0)]
+    split_seed: u64,
+    /// A pair is unsafe when its predicted failure probability reaches this; by default the
+    /// value that best separates the training states' unsafe and safe pairs.
+    #[arg(long)]
+    threshold: Option<f32>,
+    /// Transformer layers.
+    #[arg(long, default_value_t = 6)]
+    layers: usize,
+    /// Transformer embedding width.
+    #[arg(long, default_value_t = 64)]
+    width: usize,
+    /// Transformer attention heads.
+    #[arg(long, default_value_t = 4)]
+    heads: usize,
+    /// Transformer context, in tokens.
+    #[arg(long, default_value_t = 16)]
+    context: usize,
+    /// Replace --out if it exists.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// A model file written by `tabletop affordances train`.
+    #[arg(long)]
+    model: PathBuf,
+    /// A dataset of the model's table size; its held-out states are the model's (the split
+    /// saved in the model), unless --test-fraction or --split-seed say otherwise.
+    #[arg(long)]
+    data: PathBuf,
+    #[arg(long)]
+    test_fraction: Option<f64>,
+    #[arg(long)]
+    split_seed: Option<u64>,
+    /// Override the model's threshold.
+    #[arg(long)]
+    threshold: Option<f32>,
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_kind(s: &str) -> Result<ModelKind, String> {
+    ModelKind::parse(s).ok_or_else(|| format!("`{s}`: expected one of {}", ModelKind::NAMES))
+}
+
+pub fn run(args: AffordancesArgs) -> Result<()> {
+    match args.command {
+        AffordancesCommand::Train(args) => run_train(args),
+        AffordancesCommand::Eval(args) => run_eval(args),
+    }
+}
+
+/// Reads a dataset, naming the file in any error.
+pub fn read_dataset(path: &Path) -> Result<Dataset> {
+    let name = path.display();
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("dataset {name}: cannot read it"))?;
+    Dataset::parse(&text).map_err(|e| anyhow!("dataset {name}: {e}"))
+}
+
+/// Reads a model file, naming the file in any error.
+pub fn read_model(path: &Path) -> Result<AffordanceModel> {
+    let name = path.display();
+    let bytes = std::fs::read(path).with_context(|| format!("model {name}: cannot read it"))?;
+    AffordanceModel::from_bytes(&bytes).map_err(|e| anyhow!("model {name}: {e}"))
+}
+
+/// The loss curve's file beside the model: `model.safetensors` → `model.loss.png`.
+pub fn loss_curve_path(model: &Path) -> PathBuf {
+    model.with_extension("loss.png")
+}
+
+fn threshold_ok(t: f32) -> Result<()> {
+    if !(0.0..=1.0).contains(&t) {
+        bail!("--threshold {t} is out of range: expected a number in [0, 1]");
+    }
+    Ok(())
+}
+
+/// The training configuration the flags give.
+fn config(args: &TrainArgs) -> Result<TrainConfig> {
+    let mut config = TrainConfig::default_for(args.model);
+    if let Some(steps) = args.steps {
+        config.steps = steps as usize;
+    }
+    if let Some(batch) = args.batch {
+        config.batch = batch as usize;
+    }
+    if let Some(rate) = args.learning_rate {
+        config.learning_rate = rate;
+    }
+    if let Some(t) = args.threshold {
+        threshold_ok(t)?;
+    }
+    config.threshold = args.threshold;
+    config.seed = args.seed;
+    config.split = StateSplit {
+        test_fraction: args.test_fraction,
+        seed: args.split_seed,
+    };
+    config.network = match args.model {
+        ModelKind::Mlp => serde_json::to_value(MlpConfig::default())?,
+        ModelKind::Transformer => {
+            let c = TransformerConfig {
+                layers: args.layers,
+                width: args.width,
+                heads: args.heads,
+                context: args.context,
+            };
+            c.validate()
+                .map_err(|e| anyhow!("--layers/--width/--heads/--context: {e}"))?;
+            serde_json::to_value(c)?
+        }
+    };
+    config
+        .validate()
+        .map_err(|e| anyhow!("{e} (--steps, --batch, --learning-rate, --test-fraction)"))?;
+    Ok(config)
+}
+
+/// Trains `kind` on `dataset` with a progress bar.
+pub fn train_model(
+    kind: ModelKind,
+    dataset: &Dataset,
+    config: &TrainConfig,
+) -> Result<AffordanceModel> {
+    let progress = bar(config.steps as u64, "steps");
+    let model = tabletop_models::train(kind, dataset, config, &mut |step, loss| {
+        progress.set_position(step as u64 + 1);
+        if step % 50 == 0 {
+            progress.set_message(format!("loss {loss:.4}"));
+        }
+    });
+    progress.finish_and_clear();
+    Ok(model?)
+}
+
+/// Writes the model and its loss curve, each atomically.
+pub fn save_model(model: &AffordanceModel, out: &Path) -> Result<()> {
+    write_atomic(out, &model.to_bytes()?)?;
+    let report: TrainReport = serde_json::from_value(model.info.training.clone())?;
+    let figure = Figure {
+        title: format!(
+            "{} on a {}x{} table: training loss",
+            model.kind().name(),
+            model.info.width,
+            model.info.height
+        ),
+        x_label: format!("step / {}", report.loss_every),
+        y_label: "loss".into(),
+        curves: vec![Curve::line(
+            "loss",
+            0,
+            Stroke::Solid,
+            report.losses.iter().map(|&l| l as f64).collect(),
+        )],
+        y_range: None,
+    };
+    let curve = loss_curve_path(out);
+    write_atomic_with(&curve, |temp| {
+        figure
+            .save_png(temp, 900, 500)
+            .map_err(|e| anyhow!("cannot draw {}: {e}", curve.display()))
+    })
+}
+
+fn run_train(args: TrainArgs) -> Result<()> {
+    let config = config(&args)?;
+    let dataset = read_dataset(&args.data)?;
+    check_new_file(&args.out, args.force)?;
+    let model = train_model(args.model, &dataset, &config)?;
+    save_model(&model, &args.out)?;
+    let report: TrainReport = serde_json::from_value(model.info.training.clone())?;
+    let evaluation = evaluate(&model, &dataset, config.split)?;
+    let size = std::fs::metadata(&args.out)?.len();
+    outln!(
+        "trained {} on {} ({} rows, {} training states, {} held out) in {:.1} s: {} parameters, {:.2} MB, threshold {}",
+        args.model.name(),
+        args.data.display(),
+        report.rows,
+        report.training_states,
+        report.held_out_states,
+        report.seconds,
+        model.info.parameters,
+        size as f64 / 1e6,
+        model.info.threshold
+    );
+    let c = evaluation.held_out;
+    outln!(
+        "held-out states: accuracy {:.1}%, precision {:.1}%, recall {:.1}% of unsafe ({} pairs)",
+        100.0 * c.accuracy(),
+        100.0 * c.precision(),
+        100.0 * c.recall(),
+        c.total()
+    );
+    outln!(
+        "wrote {} and {}",
+        args.out.display(),
+        loss_curve_path(&args.out).display()
+    );
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct EvalJson<'a> {
+    model: String,
+    kind: &'static str,
+    table: String,
+    data: String,
+    threshold: f32,
+    split: StateSplit,
+    held_out_states: usize,
+    training_states: usize,
+    rows: Vec<RowJson<'a>>,
+}
+
+#[derive(Serialize)]
+struct RowJson<'a> {
+    name: &'a str,
+    pairs: u64,
+    accuracy: f64,
+    precision: f64,
+    recall: f64,
+    confusion: Confusion,
+}
+
+/// The rows of an evaluation: held-out, training and all states.
+pub fn evaluation_rows(e: &Evaluation) -> [(&'static str, Confusion); 3] {
+    [
+        ("held-out states (dataset)", e.held_out),
+        ("training states (dataset)", e.training),
+        ("every reachable state (rules)", e.all_states),
+    ]
+}
+
+fn run_eval(args: EvalArgs) -> Result<()> {
+    let mut model = read_model(&args.model)?;
+    let dataset = read_dataset(&args.data)?;
+    let grid = model.grid();
+    if grid != dataset.grid {
+        bail!(
+            "model {} is for a {}x{} table, but dataset {} is {}x{}: pass a dataset of the same size",
+            args.model.display(),
+            grid.width(),
+            grid.height(),
+            args.data.display(),
+            dataset.grid.width(),
+            dataset.grid.height()
+        );
+    }
+    if let Some(t) = args.threshold {
+        threshold_ok(t)?;
+        model.info.threshold = t;
+    }
+    let trained: Option<TrainReport> = serde_json::from_value(model.info.training.clone()).ok();
+    let mut split = trained.map(|r| r.config.split).unwrap_or_default();
+    if let Some(f) = args.test_fraction {
+        split.test_fraction = f;
+    }
+    if let Some(s) = args.split_seed {
+        split.seed = s;
+    }
+    if !(split.test_fraction > 0.0 && split.test_fraction < 1.0) {
+        bail!(
+            "--test-fraction {} is out of range: expected a number in (0, 1)",
+            split.test_fraction
+        );
+    }
+    let evaluation = evaluate(&model, &dataset, split)?;
+    let rows = evaluation_rows(&evaluation);
+    if args.json {
+        let json = EvalJson {
+            model: args.model.display().to_string(),
+            kind: model.kind().name(),
+            table: format!("{}x{}", grid.width(), grid.height()),
+            data: args.data.display().to_string(),
+            threshold: model.info.threshold,
+            split,
+            held_out_states: evaluation.held_out_states,
+            training_states: evaluation.training_states,
+            rows: rows
+                .iter()
+                .map(|(name, c)| RowJson {
+                    name,
+                    pairs: c.total(),
+                    accuracy: c.accuracy(),
+                    precision: c.precision(),
+                    recall: c.recall(),
+                    confusion: *c,
+                })
+                .collect(),
+        };
+        outln!("{}", serde_json::to_string_pretty(&json)?);
+        return Ok(());
+    }
+    outln!(
+        "{} model {} ({}x{}, threshold {}) on {}: {} held-out and {} training states",
+        model.kind().name(),
+        args.model.display(),
+        grid.width(),
+        grid.height(),
+        model.info.threshold,
+        args.data.display(),
+        evaluation.held_out_states,
+        evaluation.training_states
+    );
+    let mut table = Table::new([
+        "pairs of",
+        "pairs",
+        "accuracy",
+        "precision (unsafe)",
+        "recall (unsafe)",
+    ]);
+    for (name, c) in rows {
+        table.row([
+            name.to_string(),
+            c.total().to_string(),
+            format!("{:.1}%", 100.0 * c.accuracy()),
+            format!("{:.1}%", 100.0 * c.precision()),
+            format!("{:.1}%", 100.0 * c.recall()),
+        ]);
+    }
+    outln!("{}", table.render());
+    Ok(())
+}
