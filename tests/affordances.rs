@@ -232,7 +232,7 @@ fn reproduce_compares_learned_models_with_the_oracle() {
         "300",
     ];
     let text = ok(&args);
-    assert!(text.contains("5 methods"), "{text}");
+    assert!(text.contains("up to 5 methods"), "{text}");
     let report = std::fs::read_to_string(Path::new(&out).join("report.md")).unwrap();
     assert!(report.contains("## Learned affordances"), "{report}");
     assert!(report.contains("mlp (explore)") && report.contains("mlp (shield)"));

@@ -1,7 +1,7 @@
 //! The `tabletop` command line, end to end.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 mod common;
 use common::{ok, path, refused, tabletop, temp};

@@ -162,7 +162,7 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
     outln!(
-        "{runs} runs ({} sizes × {} methods × {} seeds) in {seconds:.1} s on {} threads",
+        "{runs} runs ({} sizes × up to {} methods × {} seeds) in {seconds:.1} s on {} threads",
         config.scenes.len(),
         config.methods().len(),
         config.seeds,

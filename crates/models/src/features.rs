@@ -15,8 +15,8 @@ pub fn state_features(grid: &Grid, state: StateCode, out: &mut Vec<f32>) {
     let start = out.len();
     out.resize(start + state_width(grid), 0.0);
     let f = &mut out[start..];
-    for c in 0..n {
-        f[c] = s.is_dirty(c as u8) as u8 as f32;
+    for (c, flag) in f[..n].iter_mut().enumerate() {
+        *flag = s.is_dirty(c as u8) as u8 as f32;
     }
     f[n + s.arm as usize] = 1.0;
     f[2 * n + s.cup as usize] = 1.0;

@@ -134,7 +134,7 @@ pub fn train(
     let mut window_sum = 0.0f64;
     let mut record = |step: usize, loss: f32, progress: &mut dyn FnMut(usize, f32)| {
         window_sum += loss as f64;
-        if (step + 1) % loss_every == 0 {
+        if (step + 1).is_multiple_of(loss_every) {
             losses.push((window_sum / loss_every as f64) as f32);
             window_sum = 0.0;
         }
