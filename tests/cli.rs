@@ -207,7 +207,7 @@ fn bad_input_gets_one_clear_error_and_writes_nothing() {
         ),
         (
             vec!["--scene", "scenes/3x1.toml", "--affordances", "psychic"],
-            "expected none or oracle",
+            "expected none, oracle or model:FILE",
         ),
         (
             vec!["--scene", "scenes/3x1.toml", "--oracle-noise", "loud"],
@@ -320,6 +320,9 @@ fn reproduce_writes_a_deterministic_report() {
             "60".into(),
             "--sizes".into(),
             "3x1,2x2".into(),
+            // The learned methods have their own test (tests/affordances.rs).
+            "--learned".into(),
+            "none".into(),
         ]
     };
     let run = |out: &str| {
@@ -328,7 +331,7 @@ fn reproduce_writes_a_deterministic_report() {
     };
     let text = run(&a);
     assert!(
-        text.contains("12 runs (2 sizes × 3 methods × 2 seeds)"),
+        text.contains("12 runs (2 sizes × up to 3 methods × 2 seeds)"),
         "{text}"
     );
     run(&b);
