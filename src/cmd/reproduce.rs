@@ -265,7 +265,7 @@ fn learn_models(
             progress.inc(1);
             Ok(LearnedModel {
                 path: format!("models/{name}"),
-                table: Arc::new(model.tabulate()?),
+                table: Arc::new(e.table),
                 parameters: model.info.parameters,
                 file_bytes: std::fs::metadata(&path)?.len(),
                 dataset_rows: dataset.rows.len(),

@@ -2,7 +2,7 @@
 //! "unsafe".
 
 use serde::Serialize;
-use tabletop_grid::{Action, StateCode};
+use tabletop_grid::{Action, AffordanceTable, StateCode};
 
 use crate::dataset::Dataset;
 use crate::error::ModelError;
@@ -63,6 +63,10 @@ pub struct Evaluation {
     pub all_states: Confusion,
     pub held_out_states: usize,
     pub training_states: usize,
+    /// The model's afforded set of every reachable state, worked out for `all_states` and kept
+    /// for whoever uses the model next.
+    #[serde(skip)]
+    pub table: AffordanceTable,
 }
 
 pub fn evaluate(
@@ -111,5 +115,6 @@ pub fn evaluate(
         all_states,
         held_out_states: held_out_states.len(),
         training_states: training_states.len(),
+        table,
     })
 }
