@@ -5,17 +5,21 @@ use serde::{Deserialize, Serialize};
 use tabletop_grid::{Env, GridEnv, Scene};
 
 use crate::eval::{Evaluation, evaluate};
+use crate::experience::Techniques;
 use crate::oracle::OracleNoise;
 use crate::policy::Mode;
 use crate::qtable::QTable;
 use crate::sarsa::{EpisodeRecord, Learner, NoObserver, Observer, SarsaConfig, train};
 use crate::source::AffordanceSpec;
 
-/// How a run learns: its affordance source and where affordances restrict the choice.
+/// How a run learns: its affordance source, where affordances restrict the choice, and the
+/// techniques beyond the paper's it uses.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Method {
     pub affordances: AffordanceSpec,
     pub mode: Mode,
+    #[serde(default, skip_serializing_if = "Techniques::is_paper")]
+    pub techniques: Techniques,
 }
 
 impl Method {
@@ -24,6 +28,7 @@ impl Method {
         Method {
             affordances: AffordanceSpec::None,
             mode: Mode::Explore,
+            techniques: Techniques::default(),
         }
     }
 
@@ -36,16 +41,52 @@ impl Method {
                 noise: OracleNoise::Fixed,
             },
             mode,
+            techniques: Techniques::default(),
         }
     }
 
-    /// `classic`, `affordances (explore)`, `affordances (shield)`, `mlp (explore)`.
+    /// The project's best method on `affordances`: frontier exploration, prioritized sweeping
+    /// ([`Techniques::BEST`]) and the adaptive shield.
+    pub fn frontier(affordances: AffordanceSpec) -> Method {
+        Method {
+            affordances,
+            mode: Mode::Adaptive,
+            techniques: Techniques::BEST,
+        }
+    }
+
+    /// `classic`, `affordances (explore)`, `affordances (shield)`, `mlp (explore)`; with
+    /// techniques, `frontier + sweeping 20 (oracle, adaptive)`.
     pub fn label(&self) -> String {
+        if !self.techniques.is_paper() {
+            let source = match &self.affordances {
+                AffordanceSpec::None => "none",
+                AffordanceSpec::Oracle { .. } => "oracle",
+                AffordanceSpec::Model { kind, .. } => kind,
+            };
+            return format!(
+                "{} ({source}, {})",
+                self.techniques.label(),
+                self.mode.name()
+            );
+        }
         match &self.affordances {
             AffordanceSpec::None => "classic".into(),
             AffordanceSpec::Oracle { .. } => format!("affordances ({})", self.mode.name()),
             AffordanceSpec::Model { kind, .. } => format!("{kind} ({})", self.mode.name()),
         }
+    }
+
+    /// Checks the method's options together; the message names the option at fault.
+    pub fn validate(&self) -> Result<(), String> {
+        self.affordances.validate()?;
+        self.techniques.validate(self.mode)?;
+        if self.mode == Mode::Adaptive && self.affordances == AffordanceSpec::None {
+            return Err(
+                "mode = adaptive corrects an affordance source, but affordances = none: give an oracle or a model".into(),
+            );
+        }
+        Ok(())
     }
 }
 
@@ -83,17 +124,24 @@ impl RunSpec {
         self.run_on(&mut GridEnv::new(self.scene, self.max_steps), observer)
     }
 
+    /// A fresh agent for this run on `env`: its Q-table stored as the run's visits need.
+    pub fn learner(&self, env: &impl Env) -> Learner {
+        let visits = u64::from(self.episodes) * u64::from(self.max_steps);
+        let q = QTable::for_run(&self.scene.grid, self.dense_budget, visits);
+        Learner::new(q, self.sarsa, self.method.mode, env, self.seed)
+            .with_techniques(self.method.techniques, self.max_steps)
+    }
+
     /// Trains on `env` (any backend of this spec's scene), then evaluates the greedy policy.
     pub fn run_on<E: Env, O: Observer + ?Sized>(&self, env: &mut E, observer: &mut O) -> RunResult {
         let grid = self.scene.grid;
         let mut affordances = self.method.affordances.build_for_run(grid, self.seed);
-        let q = QTable::new(&grid, self.dense_budget);
-        let mut learner = Learner::new(q, self.sarsa, self.method.mode, env, self.seed);
+        let mut learner = self.learner(env);
         let records = train(&mut learner, env, &mut affordances, self.episodes, observer);
         let evaluation = evaluate(
             env,
             &learner.q,
-            &mut affordances,
+            &mut learner.shielded(&mut affordances, &grid),
             self.method.mode,
             self.eval_episodes,
             self.seed,

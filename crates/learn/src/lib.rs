@@ -4,20 +4,28 @@
 
 mod checkpoint;
 mod eval;
+mod experience;
 mod experiment;
+mod frontier;
 mod metrics;
+mod model;
 mod oracle;
+mod planning;
 mod policy;
 mod qtable;
 mod sarsa;
 mod seed;
 mod source;
+mod traces;
 
 pub use checkpoint::{CHECKPOINT_VERSION, Checkpoint, CheckpointError};
 pub use eval::{Evaluation, evaluate};
+pub use experience::{EXPERIENCE_VERSION, Experience, Exploration, Shielded, Techniques};
 pub use experiment::{Method, RunResult, RunSpec, run_all, run_all_on};
 pub use metrics::{MeanStd, TrainingSummary, episodes_csv, moving_average};
+pub use model::{Known, Model, StateIndex};
 pub use oracle::{Oracle, OracleNoise};
+pub use planning::Sweeper;
 pub use policy::{Choice, EpsilonGreedy, Mode, greedy};
 pub use qtable::{DEFAULT_DENSE_BUDGET, QTable, Storage};
 pub use sarsa::{
@@ -25,3 +33,4 @@ pub use sarsa::{
 };
 pub use seed::episode_seed;
 pub use source::{AffordanceSource, AffordanceSpec};
+pub use traces::Traces;

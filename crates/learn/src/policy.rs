@@ -16,6 +16,11 @@ pub enum Mode {
     Explore,
     /// Both branches keep to `A_s`: a preemptive shield, as in safe-RL work. Not in the paper.
     Shield,
+    /// A shield whose `A_s` experience corrects: a pair seen safe is afforded, one seen to fail
+    /// is not; when no afforded untried action is in reach before the goal is found, the
+    /// frontier explorer tries forbidden ones (a wrong label may block the only way). Not in the
+    /// paper.
+    Adaptive,
 }
 
 impl Mode {
@@ -23,6 +28,7 @@ impl Mode {
         match self {
             Mode::Explore => "explore",
             Mode::Shield => "shield",
+            Mode::Adaptive => "adaptive",
         }
     }
 
@@ -30,7 +36,10 @@ impl Mode {
         match s {
             "explore" => Ok(Mode::Explore),
             "shield" => Ok(Mode::Shield),
-            _ => Err(format!("unknown mode `{s}`: expected explore or shield")),
+            "adaptive" => Ok(Mode::Adaptive),
+            _ => Err(format!(
+                "unknown mode `{s}`: expected explore, shield or adaptive"
+            )),
         }
     }
 }
@@ -86,7 +95,8 @@ impl EpsilonGreedy {
         } else {
             let candidates = match self.mode {
                 Mode::Explore => self.all,
-                Mode::Shield => self.afforded(state, affordances),
+                // An adaptive shield's source comes corrected by the caller.
+                Mode::Shield | Mode::Adaptive => self.afforded(state, affordances),
             };
             Choice {
                 action: greedy(q_row, candidates, rng),

@@ -8,6 +8,10 @@ pub const DEFAULT_DENSE_BUDGET: u64 = 512 << 20;
 
 const ZERO_ROW: [f32; 7] = [0.0; 7];
 
+/// A run's table is dense while the codes are at most this many times the states it can visit
+/// (one per step): beyond, most of a dense table would never be touched.
+pub const DENSE_VISIT_RATIO: u64 = 4;
+
 /// How a [`QTable`] stores its values.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Storage {
@@ -42,6 +46,22 @@ impl QTable {
         QTable::with_storage(
             grid,
             if bytes <= dense_budget {
+                Storage::Dense
+            } else {
+                Storage::Sparse
+            },
+        )
+    }
+
+    /// The storage a run of at most `visits` environment steps needs: dense (one row per code)
+    /// when it fits `dense_budget` and the codes are at most [`DENSE_VISIT_RATIO`] times the
+    /// states the run can visit, else sparse over the visited states.
+    pub fn for_run(grid: &Grid, dense_budget: u64, visits: u64) -> QTable {
+        let dense = grid.pair_count().saturating_mul(4) <= dense_budget
+            && grid.state_count() <= visits.saturating_add(1).saturating_mul(DENSE_VISIT_RATIO);
+        QTable::with_storage(
+            grid,
+            if dense {
                 Storage::Dense
             } else {
                 Storage::Sparse
@@ -243,6 +263,21 @@ mod tests {
         assert_eq!(dense.storage(), Storage::Dense);
         // The paper's largest table: 983,040 values, about 4 MB.
         assert_eq!(dense.memory_bytes(), 983_040 * 4);
+        // A run of the paper's budget visits at most 100,000 states: 7x1's 196,608 codes are
+        // dense, 3x3's 6.3 million sparse though they would fit the budget.
+        assert_eq!(
+            QTable::for_run(&g7, DEFAULT_DENSE_BUDGET, 100_000).storage(),
+            Storage::Dense
+        );
+        let g3x3 = Grid::new(3, 3).unwrap();
+        assert_eq!(
+            QTable::new(&g3x3, DEFAULT_DENSE_BUDGET).storage(),
+            Storage::Dense
+        );
+        assert_eq!(
+            QTable::for_run(&g3x3, DEFAULT_DENSE_BUDGET, 100_000).storage(),
+            Storage::Sparse
+        );
         let g4x4 = Grid::new(4, 4).unwrap();
         assert_eq!(
             QTable::new(&g4x4, DEFAULT_DENSE_BUDGET).storage(),

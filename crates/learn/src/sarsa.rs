@@ -6,6 +6,7 @@ use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use tabletop_grid::{Action, Affordances, Env, StateCode, Status, Step};
 
+use crate::experience::{Agent, Experience, Shielded, Techniques};
 use crate::policy::{EpsilonGreedy, Mode};
 use crate::qtable::{QTable, Rows};
 use crate::seed::{episode_seed, stream_seed};
@@ -132,14 +133,17 @@ pub struct LearnerState {
     pub rng: Pcg64Mcg,
 }
 
-/// A SARSA agent: its Q-table, its selection rule and its random stream.
+/// A SARSA agent: its Q-table, its selection rule and its random stream, and what it keeps of
+/// its experience when it uses techniques beyond the paper's.
 pub struct Learner {
     pub q: QTable,
     pub config: SarsaConfig,
     policy: EpsilonGreedy,
+    mode: Mode,
     rng: Pcg64Mcg,
     seed: u64,
     episodes: u32,
+    experience: Option<Box<Experience>>,
 }
 
 impl Learner {
@@ -149,9 +153,47 @@ impl Learner {
             q,
             config,
             policy: EpsilonGreedy::new(config.epsilon, mode, env.grid().all_actions()),
+            mode,
             rng: Pcg64Mcg::seed_from_u64(stream_seed(seed, AGENT_STREAM)),
             seed,
             episodes: 0,
+            experience: None,
+        }
+    }
+
+    /// The same agent using `techniques` (none: the paper's SARSA) in episodes of at most
+    /// `max_steps` steps. An adaptive shield keeps a model even with no technique.
+    pub fn with_techniques(mut self, techniques: Techniques, max_steps: u32) -> Learner {
+        self.experience = (!techniques.is_paper() || self.mode == Mode::Adaptive)
+            .then(|| Box::new(Experience::new(techniques, max_steps)));
+        self
+    }
+
+    /// What the agent keeps of its experience, if it uses any technique.
+    pub fn experience(&self) -> Option<&Experience> {
+        self.experience.as_deref()
+    }
+
+    /// Goes on with a saved experience (with [`Learner::resume`]).
+    pub fn set_experience(&mut self, experience: Experience) {
+        self.experience = Some(Box::new(experience));
+    }
+
+    /// The afforded set the agent acts on, from `source`: corrected by experience in adaptive
+    /// mode, as the deployed policy uses it.
+    pub fn shielded<'a, A: Affordances + ?Sized>(
+        &'a self,
+        source: &'a mut A,
+        grid: &tabletop_grid::Grid,
+    ) -> Shielded<'a, A> {
+        Shielded {
+            source,
+            model: self
+                .experience
+                .as_deref()
+                .filter(|_| self.mode == Mode::Adaptive)
+                .map(|e| &e.model),
+            all: grid.all_actions(),
         }
     }
 
@@ -197,6 +239,24 @@ impl Learner {
                 restricted: 0,
             },
         };
+        if let Some(experience) = &mut self.experience {
+            let mut record = episode.record;
+            let mut rng = episode.rng;
+            let agent = Agent {
+                q: &mut self.q,
+                policy: episode.policy,
+                mode: self.mode,
+                alpha: episode.alpha,
+                gamma: episode.gamma,
+                rng: &mut rng,
+            };
+            let seed = episode_seed(self.seed, self.episodes);
+            experience.run_episode(agent, seed, &mut record, env, affordances, observer);
+            self.rng = rng;
+            self.episodes += 1;
+            observer.on_episode(&record);
+            return record;
+        }
         let s = env.reset(episode_seed(self.seed, self.episodes));
         // The loop is compiled for each kind of table: dense rows of the paper's 5 or 7 actions,
         // a width known at compile time, else the table's own lookups.

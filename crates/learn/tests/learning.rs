@@ -4,7 +4,7 @@
 use tabletop_grid::{Env, GridEnv, Scene};
 use tabletop_learn::{
     AffordanceSpec, DEFAULT_DENSE_BUDGET, Learner, Method, Mode, NoObserver, OracleNoise, Outcome,
-    QTable, RunSpec, SarsaConfig, Storage, TrainingSummary, run_all, train,
+    QTable, RunSpec, SarsaConfig, Storage, Techniques, TrainingSummary, run_all, train,
 };
 
 fn spec(scene: Scene, method: Method, seed: u64) -> RunSpec {
@@ -94,6 +94,7 @@ fn same_seed_same_run_bit_for_bit() {
                 noise,
             },
             mode: Mode::Explore,
+            techniques: Techniques::default(),
         };
         let a = spec(scene, method.clone(), 11).run();
         let b = spec(scene, method.clone(), 11).run();

@@ -1,0 +1,420 @@
+//! Learning beyond the paper's SARSA, within its frame (tabular values, its reward, its budget of
+//! environment steps, its affordance sources): eligibility traces, planning on a model of the
+//! transitions seen so far, frontier exploration, and a shield that experience corrects. All off
+//! by default: then the learner is the paper's, on its own fast loop.
+
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+use tabletop_grid::{Action, ActionMask, Affordances, Env, Grid, StateCode};
+
+use crate::frontier::Frontier;
+use crate::model::{Model, Reader, StateIndex};
+use crate::planning::Sweeper;
+use crate::policy::{Choice, EpsilonGreedy, Mode};
+use crate::qtable::QTable;
+use crate::sarsa::{EpisodeRecord, Observer, Outcome};
+use crate::traces::Traces;
+
+/// How the agent explores.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Exploration {
+    /// ε-greedy (the paper's): random draws from the afforded set.
+    #[default]
+    EpsilonGreedy,
+    /// Until the goal is first reached, try untried afforded actions, returning along known
+    /// transitions to the deepest state that has one; ε-greedy after.
+    Frontier,
+}
+
+impl Exploration {
+    pub fn name(self) -> &'static str {
+        match self {
+            Exploration::EpsilonGreedy => "epsilon-greedy",
+            Exploration::Frontier => "frontier",
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<Exploration, String> {
+        match s {
+            "epsilon-greedy" => Ok(Exploration::EpsilonGreedy),
+            "frontier" => Ok(Exploration::Frontier),
+            _ => Err(format!(
+                "unknown exploration `{s}`: expected epsilon-greedy or frontier"
+            )),
+        }
+    }
+}
+
+/// The learning options beyond the paper's; the defaults are the paper's method.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct Techniques {
+    /// Trace decay λ of SARSA(λ), in [0, 1]; 0 is the paper's one-step SARSA.
+    pub lambda: f64,
+    /// Prioritized-sweeping backups on the model after each environment step; 0: no planning.
+    pub planning: u32,
+    pub exploration: Exploration,
+}
+
+impl Techniques {
+    /// What solves every paper size within the paper's budget: frontier exploration and 50
+    /// prioritized-sweeping backups per step (traces add nothing measurable beside planning).
+    pub const BEST: Techniques = Techniques {
+        lambda: 0.0,
+        planning: 50,
+        exploration: Exploration::Frontier,
+    };
+
+    /// The paper's method: none of them.
+    pub fn is_paper(&self) -> bool {
+        *self == Techniques::default()
+    }
+
+    /// Checks the options' ranges, and that `mode` goes with them; the message names the option.
+    pub fn validate(&self, mode: Mode) -> Result<(), String> {
+        if !(0.0..=1.0).contains(&self.lambda) {
+            return Err(format!(
+                "lambda = {} is out of range: expected a number in [0, 1]",
+                self.lambda
+            ));
+        }
+        if mode == Mode::Adaptive && self.exploration != Exploration::Frontier {
+            return Err(
+                "mode = adaptive corrects the shield when the frontier explorer is stuck: it needs exploration = frontier".into(),
+            );
+        }
+        Ok(())
+    }
+
+    /// `frontier + sweeping 20 + λ 0.9`; empty for the paper's method.
+    pub fn label(&self) -> String {
+        let mut parts = Vec::new();
+        if self.exploration != Exploration::EpsilonGreedy {
+            parts.push(self.exploration.name().to_string());
+        }
+        if self.planning > 0 {
+            parts.push(format!("sweeping {}", self.planning));
+        }
+        if self.lambda > 0.0 {
+            parts.push(format!("λ {}", self.lambda));
+        }
+        parts.join(" + ")
+    }
+}
+
+/// What the agent keeps beyond its Q-table when it uses any technique: the model of what it has
+/// seen, the planning queue, its traces and the explorer's route.
+#[derive(Clone, Debug)]
+pub struct Experience {
+    pub techniques: Techniques,
+    /// Steps after which an episode is truncated: how far the explorer may go.
+    pub max_steps: u32,
+    pub model: Model,
+    pub sweeper: Sweeper,
+    traces: Traces,
+    frontier: Frontier,
+}
+
+/// The afforded set a shield keeps to: the source's, corrected by experience in adaptive mode;
+/// an empty set stands for every action.
+pub struct Shielded<'a, A: ?Sized> {
+    pub source: &'a mut A,
+    /// Set in adaptive mode.
+    pub model: Option<&'a Model>,
+    pub all: ActionMask,
+}
+
+impl<A: Affordances + ?Sized> Affordances for Shielded<'_, A> {
+    #[inline]
+    fn afforded(&mut self, state: StateCode) -> ActionMask {
+        let afforded = self.source.afforded(state).intersect(self.all);
+        let afforded = match self.model {
+            Some(model) => model.correct(state, afforded).intersect(self.all),
+            None => afforded,
+        };
+        if afforded.is_empty() {
+            self.all
+        } else {
+            afforded
+        }
+    }
+}
+
+/// `A_s` as `mode` keeps to it: corrected by `model` in adaptive mode.
+pub fn shielded<'a, A: Affordances + ?Sized>(
+    source: &'a mut A,
+    model: &'a Model,
+    mode: Mode,
+    all: ActionMask,
+) -> Shielded<'a, A> {
+    Shielded {
+        source,
+        model: (mode == Mode::Adaptive).then_some(model),
+        all,
+    }
+}
+
+/// The fields of a [`crate::Learner`] an episode uses.
+pub(crate) struct Agent<'a> {
+    pub q: &'a mut QTable,
+    pub policy: EpsilonGreedy,
+    pub mode: Mode,
+    pub alpha: f32,
+    pub gamma: f32,
+    pub rng: &'a mut Pcg64Mcg,
+}
+
+impl Experience {
+    pub fn new(techniques: Techniques, max_steps: u32) -> Experience {
+        Experience {
+            techniques,
+            max_steps,
+            model: Model::new(),
+            sweeper: Sweeper::new(),
+            traces: Traces::new(),
+            frontier: Frontier::new(),
+        }
+    }
+
+    /// One episode: SARSA(λ) on each step, then planning on the model, the actions chosen by
+    /// the frontier explorer until the goal is found and ε-greedily after.
+    pub(crate) fn run_episode<E: Env, A: Affordances + ?Sized, O: Observer + ?Sized>(
+        &mut self,
+        agent: Agent<'_>,
+        reset_seed: u64,
+        record: &mut EpisodeRecord,
+        env: &mut E,
+        affordances: &mut A,
+        observer: &mut O,
+    ) {
+        let Agent {
+            q,
+            policy,
+            mode,
+            alpha,
+            gamma,
+            rng,
+        } = agent;
+        let all = env.grid().all_actions();
+        let gamma_lambda = gamma * self.techniques.lambda as f32;
+        self.traces.clear();
+        self.frontier.clear();
+        let mut s = env.reset(reset_seed);
+        self.model.see(s, 0);
+        let mut choice = self.choose(q, policy, mode, s, 0, all, affordances, rng);
+        loop {
+            let a = choice.action;
+            record.explorations += choice.explored as u32;
+            record.restricted += choice.restricted as u32;
+
+            let step = env.step(a);
+            observer.on_step(s, a, &step);
+            let (r, s_next) = (step.reward, step.observation);
+            record.ret += r as f64;
+            record.steps += 1;
+            self.model.observe(s, a, &step);
+
+            // δ = r + γ Q(s', a') − Q(s, a), where a terminal s' has no successor value.
+            let q_next = if step.terminated {
+                0.0
+            } else {
+                choice = self.choose(q, policy, mode, s_next, record.steps, all, affordances, rng);
+                q.get(s_next, choice.action)
+            };
+            let delta = r + gamma * q_next - q.get(s, a);
+            if gamma_lambda > 0.0 {
+                self.traces.update(q, s, a, delta, alpha, gamma_lambda);
+            } else {
+                // Q(s, a) ← Q(s, a) + α δ: the paper's one-step SARSA.
+                *q.value_mut(s, a) += alpha * delta;
+            }
+            if self.techniques.planning > 0 {
+                self.plan(q, mode, s, a, all, affordances, gamma);
+            }
+
+            if step.terminated || step.truncated {
+                record.outcome = Outcome::of(step.info.status);
+                break;
+            }
+            s = s_next;
+        }
+    }
+
+    /// The action in `s` after `steps` steps of the episode.
+    #[allow(clippy::too_many_arguments)]
+    fn choose<A: Affordances + ?Sized>(
+        &mut self,
+        q: &QTable,
+        policy: EpsilonGreedy,
+        mode: Mode,
+        s: StateCode,
+        steps: u32,
+        all: ActionMask,
+        affordances: &mut A,
+        rng: &mut Pcg64Mcg,
+    ) -> Choice {
+        if self.techniques.exploration == Exploration::Frontier && !self.model.goal_found() {
+            let here = self.model.find(s).expect("the current state is known");
+            let steps_left = self.max_steps.saturating_sub(steps);
+            let model = &self.model;
+            let mut afforded = |m: &Model, i: StateIndex| {
+                shielded(affordances, m, mode, all).afforded(m.state(i).code)
+            };
+            let explored = self.frontier.next(
+                model,
+                here,
+                steps_left,
+                all,
+                &mut afforded,
+                mode == Mode::Adaptive,
+                rng,
+            );
+            if let Some(action) = explored {
+                return Choice {
+                    action,
+                    explored: true,
+                    restricted: false,
+                };
+            }
+        }
+        policy.select(
+            q.row(s),
+            s,
+            &mut shielded(affordances, &self.model, mode, all),
+            rng,
+        )
+    }
+
+    /// Queues the pair just updated, then runs the planning backups; the max of each backup is
+    /// over the actions the greedy choice may take.
+    #[allow(clippy::too_many_arguments)]
+    fn plan<A: Affordances + ?Sized>(
+        &mut self,
+        q: &mut QTable,
+        mode: Mode,
+        s: StateCode,
+        a: Action,
+        all: ActionMask,
+        affordances: &mut A,
+        gamma: f32,
+    ) {
+        let model = &self.model;
+        let mut greedy_set = |m: &Model, i: StateIndex| match mode {
+            Mode::Explore => all,
+            Mode::Shield | Mode::Adaptive => {
+                shielded(affordances, m, mode, all).afforded(m.state(i).code)
+            }
+        };
+        let i = model.find(s).expect("the state was just seen");
+        if model.state(i).outcome(a).is_some() {
+            let p = Sweeper::priority(q, model, &mut greedy_set, gamma, i, a);
+            self.sweeper.push(i, a, p);
+        }
+        // The model is deterministic: a backup takes its target whole (step size 1), so that
+        // a handful of backups make a route's values exact.
+        self.sweeper.plan(
+            self.techniques.planning,
+            q,
+            model,
+            &mut greedy_set,
+            1.0,
+            gamma,
+        );
+    }
+}
+
+/// The experience file (`experience.bin` beside a run's `q.bin`), little-endian: magic
+/// `TTEXPERI`; `u32` version; `u32` width, height; the model (see [`Model::write_to`]); `u64`
+/// queued pairs, each `u32` state index, `u8` action, `f32` priority in pop order; last, the
+/// CRC-32 of everything before it.
+pub const EXPERIENCE_VERSION: u32 = 1;
+const EXPERIENCE_MAGIC: &[u8; 8] = b"TTEXPERI";
+
+impl Experience {
+    pub fn to_bytes(&self, grid: &Grid) -> Vec<u8> {
+        let mut out = Vec::new();
+        out.extend_from_slice(EXPERIENCE_MAGIC);
+        for word in [EXPERIENCE_VERSION, grid.width(), grid.height()] {
+            out.extend_from_slice(&word.to_le_bytes());
+        }
+        self.model.write_to(&mut out);
+        let entries = self.sweeper.entries();
+        out.extend_from_slice(&(entries.len() as u64).to_le_bytes());
+        for (state, action, priority) in entries {
+            out.extend_from_slice(&state.to_le_bytes());
+            out.push(action.index() as u8);
+            out.extend_from_slice(&priority.to_le_bytes());
+        }
+        let crc = crc32fast::hash(&out);
+        out.extend_from_slice(&crc.to_le_bytes());
+        out
+    }
+
+    /// Reads an experience file written for `grid`; the message says what is wrong.
+    pub fn from_bytes(
+        bytes: &[u8],
+        grid: &Grid,
+        techniques: Techniques,
+        max_steps: u32,
+    ) -> Result<Experience, String> {
+        if bytes.len() < 8 || &bytes[..8] != EXPERIENCE_MAGIC {
+            return Err("not a tabletop experience file: it does not start with `TTEXPERI`".into());
+        }
+        if bytes.len() < 24 {
+            return Err("the file is truncated".into());
+        }
+        let (body, tail) = bytes.split_at(bytes.len() - 4);
+        let found = u32::from_le_bytes(tail.try_into().unwrap());
+        let computed = crc32fast::hash(body);
+        if found != computed {
+            return Err(format!(
+                "the file is corrupt: its checksum is {found:08x}, its contents give {computed:08x}"
+            ));
+        }
+        let mut r = Reader(&body[8..]);
+        let version = r.u32()?;
+        if version != EXPERIENCE_VERSION {
+            return Err(format!(
+                "format version {version} is not supported: this build reads version {EXPERIENCE_VERSION}"
+            ));
+        }
+        let (w, h) = (r.u32()?, r.u32()?);
+        if (w, h) != (grid.width(), grid.height()) {
+            return Err(format!(
+                "it is for a {w}x{h} table, not {}x{}",
+                grid.width(),
+                grid.height()
+            ));
+        }
+        let (model, rest) = Model::read_from(r.0, grid.action_count(), grid.state_count())
+            .map_err(|e| format!("the model is corrupt: {e}"))?;
+        let mut r = Reader(rest);
+        let count = r.u64()?;
+        if count.saturating_mul(9) != r.0.len() as u64 {
+            return Err(format!(
+                "it claims {count} queued pairs in {} bytes",
+                r.0.len()
+            ));
+        }
+        let mut entries = Vec::with_capacity(count as usize);
+        for _ in 0..count {
+            let state = r.u32()?;
+            let action = Action::from_index(r.take(1)?[0] as usize)
+                .filter(|a| a.index() < grid.action_count())
+                .ok_or("a queued pair has an unknown action")?;
+            let priority = f32::from_bits(r.u32()?);
+            if state as usize >= model.len()
+                || model.state(state).outcome(action).is_none()
+                || !(priority > 0.0 && priority.is_finite())
+            {
+                return Err("a queued pair is not in the model".into());
+            }
+            entries.push((state, action, priority));
+        }
+        let mut experience = Experience::new(techniques, max_steps);
+        experience.model = model;
+        experience.sweeper = Sweeper::from_entries(&entries);
+        Ok(experience)
+    }
+}

@@ -1,0 +1,240 @@
+//! Frontier exploration: until the goal has been found, try an untried afforded action where
+//! the agent stands; where none is left, return along known safe transitions to the deepest
+//! known state that still has one, within the steps the episode has left (frontier-based
+//! exploration, Yamauchi 1997; "first return, then explore", Ecoffet et al. 2021). Depth is how
+//! far along a chain of discoveries a state was first reached, so the agent pushes on from its
+//! furthest progress instead of wandering near the start as random exploration does.
+
+use std::collections::VecDeque;
+
+use rand::{Rng, RngExt};
+use tabletop_grid::{Action, ActionMask};
+
+use crate::model::{Model, StateIndex};
+use crate::planning::Allowed;
+
+/// A route the explorer is following: the states it will pass and the action to take at each.
+#[derive(Clone, Debug, Default)]
+pub struct Frontier {
+    /// Reversed: the next (state, action) is last.
+    route: Vec<(StateIndex, Action)>,
+    /// The model's size and the steps left when nothing was last found in reach: with no new
+    /// pair tried since, and no more steps, nothing is in reach still.
+    exhausted: Option<(usize, u32, bool)>,
+}
+
+/// Which untried actions the explorer may try.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Reach {
+    /// Afforded ones.
+    Afforded,
+    /// Also those the source forbids: when no afforded one is left in reach, a wrong label may
+    /// be what blocks the way.
+    Forbidden,
+}
+
+impl Frontier {
+    pub fn new() -> Frontier {
+        Frontier::default()
+    }
+
+    /// Forgets the route (at the end of an episode).
+    pub fn clear(&mut self) {
+        self.route.clear();
+        self.exhausted = None;
+    }
+
+    /// The explorer's action in `state`, or `None` when no untried action is in reach (then the
+    /// caller's own selection applies). `afforded` gives each state's afforded actions;
+    /// `forbidden_too` lets it try the others when no afforded one is left in reach.
+    pub fn next<A: Allowed + ?Sized, R: Rng + ?Sized>(
+        &mut self,
+        model: &Model,
+        state: StateIndex,
+        steps_left: u32,
+        all: ActionMask,
+        afforded: &mut A,
+        forbidden_too: bool,
+        rng: &mut R,
+    ) -> Option<Action> {
+        let untried = |model: &Model, s: StateIndex, mask: ActionMask| {
+            ActionMask::from_bits(mask.bits() & !model.state(s).tried.bits())
+        };
+        let here = untried(model, state, afforded.allowed(model, state));
+        if !here.is_empty() {
+            self.route.clear();
+            return pick(here, rng);
+        }
+        if let Some(&(s, a)) = self.route.last() {
+            if s == state {
+                self.route.pop();
+                return Some(a);
+            }
+            self.route.clear(); // the world did not do what the model said: plan again
+        }
+        let pairs = model.pairs();
+        if self
+            .exhausted
+            .is_some_and(|(p, left, f)| p == pairs && steps_left <= left && f == forbidden_too)
+        {
+            return None;
+        }
+        let mut reaches = vec![Reach::Afforded];
+        if forbidden_too {
+            reaches.push(Reach::Forbidden);
+        }
+        for reach in reaches {
+            let candidates = |model: &Model, s: StateIndex, afforded: &mut A| match reach {
+                Reach::Afforded => untried(model, s, afforded.allowed(model, s)),
+                Reach::Forbidden => untried(model, s, all),
+            };
+            if reach == Reach::Forbidden {
+                let here = candidates(model, state, afforded);
+                if !here.is_empty() {
+                    return pick(here, rng);
+                }
+            }
+            if self.plan_route(model, state, steps_left, afforded, &candidates, rng) {
+                let (s, a) = self.route.pop().expect("a route of at least one step");
+                debug_assert_eq!(s, state);
+                return Some(a);
+            }
+        }
+        self.exhausted = Some((pairs, steps_left, forbidden_too));
+        None
+    }
+
+    /// Breadth-first over known safe, non-terminal transitions from `start`: among the states
+    /// with a candidate action and within `steps_left − 1` steps, the deepest (ties at random);
+    /// stores the route to it and returns whether there was one.
+    fn plan_route<A: Allowed + ?Sized, R: Rng + ?Sized>(
+        &mut self,
+        model: &Model,
+        start: StateIndex,
+        steps_left: u32,
+        afforded: &mut A,
+        candidates: &dyn Fn(&Model, StateIndex, &mut A) -> ActionMask,
+        rng: &mut R,
+    ) -> bool {
+        let mut came_from: Vec<Option<(StateIndex, Action)>> = vec![None; model.len()];
+        let mut dist = vec![u32::MAX; model.len()];
+        dist[start as usize] = 0;
+        let mut queue = VecDeque::from([start]);
+        let (mut best_depth, mut best, mut ties) = (0u32, None, 0u32);
+        while let Some(s) = queue.pop_front() {
+            let d = dist[s as usize];
+            if s != start && !candidates(model, s, afforded).is_empty() {
+                // Reservoir sampling among the deepest: one draw per tie, in BFS order.
+                let depth = model.state(s).depth;
+                if best.is_none() || depth > best_depth {
+                    (best_depth, best, ties) = (depth, Some(s), 1);
+                } else if depth == best_depth {
+                    ties += 1;
+                    if rng.random_range(0..ties) == 0 {
+                        best = Some(s);
+                    }
+                }
+            }
+            // The candidate action itself needs one step more.
+            if d + 2 > steps_left {
+                continue;
+            }
+            let known = model.state(s);
+            let edges = ActionMask::from_bits(
+                known.safe().bits() & !known.terminal.bits() & afforded.allowed(model, s).bits(),
+            );
+            for a in edges.iter() {
+                let (_, next, _) = known.outcome(a).expect("a tried action");
+                if dist[next as usize] == u32::MAX {
+                    dist[next as usize] = d + 1;
+                    came_from[next as usize] = Some((s, a));
+                    queue.push_back(next);
+                }
+            }
+        }
+        let Some(mut at) = best else { return false };
+        self.route.clear();
+        while let Some((prev, a)) = came_from[at as usize] {
+            self.route.push((prev, a));
+            at = prev;
+        }
+        true
+    }
+}
+
+/// A uniform draw from a non-empty mask.
+fn pick<R: Rng + ?Sized>(mask: ActionMask, rng: &mut R) -> Option<Action> {
+    mask.nth(rng.random_range(0..mask.len() as u32) as usize)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_pcg::Pcg64Mcg;
+    use tabletop_grid::{Effect, Info, StateCode, Status, Step};
+
+    fn moved(to: u64) -> Step {
+        Step {
+            observation: StateCode(to),
+            reward: -0.01,
+            terminated: false,
+            truncated: false,
+            info: Info {
+                effect: Effect::Moved,
+                status: Status::Running,
+                truncation: None,
+            },
+        }
+    }
+
+    /// A line 0 → 1 → 2 by GoRight, each state's other actions tried (no-ops), except at 2:
+    /// standing at 0 the explorer walks to 2, the deepest state with an untried action.
+    #[test]
+    fn returns_to_the_deepest_untried_state() {
+        let all = ActionMask::first(5);
+        let mut model = Model::new();
+        model.see(StateCode(0), 0);
+        for s in 0..3u64 {
+            for a in all.iter() {
+                let to = if a == Action::GoRight && s < 2 {
+                    s + 1
+                } else {
+                    s
+                };
+                if s < 2 || a == Action::PickUp {
+                    model.observe(StateCode(s), a, &moved(to));
+                }
+            }
+        }
+        let mut afforded = |_: &Model, _: StateIndex| all;
+        let mut rng = Pcg64Mcg::seed_from_u64(0);
+        let mut frontier = Frontier::new();
+        let start = model.find(StateCode(0)).unwrap();
+        let next = |f: &mut Frontier, s, left, rng: &mut Pcg64Mcg, afforded: &mut _| {
+            f.next(&model, s, left, all, afforded, false, rng)
+        };
+        assert_eq!(
+            next(&mut frontier, start, 10, &mut rng, &mut afforded),
+            Some(Action::GoRight)
+        );
+        let one = model.find(StateCode(1)).unwrap();
+        assert_eq!(
+            next(&mut frontier, one, 9, &mut rng, &mut afforded),
+            Some(Action::GoRight)
+        );
+        let two = model.find(StateCode(2)).unwrap();
+        let a = next(&mut frontier, two, 8, &mut rng, &mut afforded).unwrap();
+        assert_ne!(a, Action::PickUp, "PickUp was tried at 2");
+        // Not enough steps left to reach 2 and try something there: nothing in reach.
+        frontier.clear();
+        assert_eq!(next(&mut frontier, start, 2, &mut rng, &mut afforded), None);
+        // With the untried actions at 2 forbidden, nothing is in reach unless forbidden ones
+        // may be tried.
+        let mut shielded = |m: &Model, s: StateIndex| m.state(s).tried;
+        let a = frontier.next(&model, start, 10, all, &mut shielded, false, &mut rng);
+        assert_eq!(a, None);
+        let a = frontier.next(&model, start, 10, all, &mut shielded, true, &mut rng);
+        assert_eq!(a, Some(Action::GoRight));
+    }
+}

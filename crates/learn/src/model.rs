@@ -1,0 +1,339 @@
+//! What the agent has seen of its environment: a deterministic model of every (state, action)
+//! pair it has tried (the grid is deterministic, and the physics backend agrees with it), with
+//! each known state's depth and predecessors. Planning, frontier exploration and the adaptive
+//! shield all read it; it costs memory and computation, never environment steps.
+
+use rustc_hash::FxHashMap;
+use tabletop_grid::{Action, ActionMask, StateCode, Status, Step};
+
+/// Index of a known state in a [`Model`].
+pub type StateIndex = u32;
+
+/// One known state and what each of its tried actions did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Known {
+    pub code: StateCode,
+    /// Steps from an episode's start along the path by which the state was first reached.
+    pub depth: u32,
+    /// Actions tried here.
+    pub tried: ActionMask,
+    /// Tried actions that led to a failed state.
+    pub failed: ActionMask,
+    /// Tried actions whose step ended the episode (failed or final).
+    pub terminal: ActionMask,
+    /// Per tried action: the successor and the reward.
+    next: [StateIndex; 7],
+    reward: [f32; 7],
+    /// The (state, action) pairs seen to lead here, for planning backwards.
+    predecessors: Vec<(StateIndex, Action)>,
+}
+
+impl Known {
+    /// Tried here and seen not to fail.
+    pub fn safe(&self) -> ActionMask {
+        ActionMask::from_bits(self.tried.bits() & !self.failed.bits())
+    }
+
+    /// What `action` did here: (reward, successor, terminal), if it was tried.
+    pub fn outcome(&self, action: Action) -> Option<(f32, StateIndex, bool)> {
+        let i = action.index();
+        self.tried
+            .contains(action)
+            .then(|| (self.reward[i], self.next[i], self.terminal.contains(action)))
+    }
+
+    pub fn predecessors(&self) -> &[(StateIndex, Action)] {
+        &self.predecessors
+    }
+}
+
+/// The agent's model of the transitions it has seen.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Model {
+    index: FxHashMap<u64, StateIndex>,
+    states: Vec<Known>,
+    /// A step has reached a final state.
+    goal_found: bool,
+}
+
+impl Model {
+    pub fn new() -> Model {
+        Model::default()
+    }
+
+    /// Known states.
+    pub fn len(&self) -> usize {
+        self.states.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.states.is_empty()
+    }
+
+    /// Tried (state, action) pairs.
+    pub fn pairs(&self) -> usize {
+        self.states.iter().map(|k| k.tried.len()).sum()
+    }
+
+    /// Some step has reached a final state.
+    pub fn goal_found(&self) -> bool {
+        self.goal_found
+    }
+
+    pub fn find(&self, code: StateCode) -> Option<StateIndex> {
+        self.index.get(&code.0).copied()
+    }
+
+    pub fn get(&self, code: StateCode) -> Option<&Known> {
+        self.find(code).map(|i| &self.states[i as usize])
+    }
+
+    pub fn state(&self, index: StateIndex) -> &Known {
+        &self.states[index as usize]
+    }
+
+    /// The index of `code`, adding it at `depth` if it is new.
+    pub fn see(&mut self, code: StateCode, depth: u32) -> StateIndex {
+        let next = self.states.len() as StateIndex;
+        let index = *self.index.entry(code.0).or_insert(next);
+        if index == next {
+            self.states.push(Known {
+                code,
+                depth,
+                tried: ActionMask::EMPTY,
+                failed: ActionMask::EMPTY,
+                terminal: ActionMask::EMPTY,
+                next: [0; 7],
+                reward: [0.0; 7],
+                predecessors: Vec::new(),
+            });
+        }
+        index
+    }
+
+    /// Records that `action` in `state` gave `step`; returns whether the pair was new. A step
+    /// that the backend cut short for its own reasons says nothing about the rules and is not
+    /// recorded.
+    pub fn observe(&mut self, state: StateCode, action: Action, step: &Step) -> bool {
+        if step.truncated
+            && !matches!(
+                step.info.truncation,
+                Some(tabletop_grid::Truncation::StepLimit)
+            )
+        {
+            return false;
+        }
+        let from = self.see(state, 0);
+        let depth = self.states[from as usize].depth + 1;
+        let to = self.see(step.observation, depth);
+        if self.states[from as usize].tried.contains(action) {
+            return false;
+        }
+        let i = action.index();
+        let known = &mut self.states[from as usize];
+        known.tried.insert(action);
+        known.next[i] = to;
+        known.reward[i] = step.reward;
+        if step.terminated {
+            known.terminal.insert(action);
+        }
+        if step.info.status == Status::Failed {
+            known.failed.insert(action);
+        }
+        self.goal_found |= step.info.status == Status::Final;
+        if !step.terminated {
+            // Kept sorted, so that a model read back from a file plans in the same order.
+            let preds = &mut self.states[to as usize].predecessors;
+            let at = preds.binary_search(&(from, action)).unwrap_or_else(|at| at);
+            preds.insert(at, (from, action));
+        }
+        true
+    }
+
+    /// `afforded` corrected by experience: a pair seen safe is afforded, one seen to fail is not.
+    #[inline]
+    pub fn correct(&self, code: StateCode, afforded: ActionMask) -> ActionMask {
+        match self.get(code) {
+            Some(k) => ActionMask::from_bits((afforded.bits() | k.tried.bits()) & !k.failed.bits()),
+            None => afforded,
+        }
+    }
+
+    /// The model as bytes (little-endian): per known state in index order its code, depth,
+    /// tried, failed and terminal masks, then per tried action its successor's index and reward;
+    /// last, whether the goal was found. Predecessors are rebuilt on reading.
+    pub fn write_to(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&(self.states.len() as u64).to_le_bytes());
+        for k in &self.states {
+            out.extend_from_slice(&k.code.0.to_le_bytes());
+            out.extend_from_slice(&k.depth.to_le_bytes());
+            out.extend_from_slice(&[k.tried.bits(), k.failed.bits(), k.terminal.bits()]);
+            for a in k.tried.iter() {
+                out.extend_from_slice(&k.next[a.index()].to_le_bytes());
+                out.extend_from_slice(&k.reward[a.index()].to_le_bytes());
+            }
+        }
+        out.push(self.goal_found as u8);
+    }
+
+    /// Reads what [`Model::write_to`] wrote, from the front of `bytes`; returns the model and the
+    /// bytes after it. `actions` is the table's action count, `state_count` its number of codes.
+    pub fn read_from(
+        bytes: &[u8],
+        actions: usize,
+        state_count: u64,
+    ) -> Result<(Model, &[u8]), String> {
+        let mut r = Reader(bytes);
+        let count = r.u64()?;
+        // Each state takes at least 15 bytes: a count beyond what is left is corrupt.
+        if count > state_count || count.saturating_mul(15) > r.0.len() as u64 {
+            return Err(format!("it claims {count} known states"));
+        }
+        let all = ActionMask::first(actions);
+        let mut model = Model::new();
+        let mut successors = Vec::new();
+        for i in 0..count as StateIndex {
+            let code = StateCode(r.u64()?);
+            if code.0 >= state_count {
+                return Err(format!(
+                    "state code {code} is beyond the table's {state_count} codes"
+                ));
+            }
+            let depth = r.u32()?;
+            let masks = r.take(3)?;
+            let (tried, failed, terminal) = (
+                ActionMask::from_bits(masks[0]),
+                ActionMask::from_bits(masks[1]),
+                ActionMask::from_bits(masks[2]),
+            );
+            if tried.intersect(all) != tried
+                || failed.intersect(tried) != failed
+                || terminal.intersect(tried) != terminal
+                || failed.intersect(terminal) != failed
+            {
+                return Err(format!("state {code} has inconsistent action masks"));
+            }
+            if model.see(code, depth) != i {
+                return Err(format!("state {code} appears twice"));
+            }
+            let known = &mut model.states[i as usize];
+            known.tried = tried;
+            known.failed = failed;
+            known.terminal = terminal;
+            for a in tried.iter() {
+                let to = r.u32()?;
+                let reward = f32::from_bits(r.u32()?);
+                if !reward.is_finite() {
+                    return Err(format!("state {code} has a non-finite reward"));
+                }
+                known.next[a.index()] = to;
+                known.reward[a.index()] = reward;
+                successors.push((i, a, to));
+            }
+        }
+        model.goal_found = match r.take(1)?[0] {
+            0 => false,
+            1 => true,
+            other => return Err(format!("goal flag {other}: expected 0 or 1")),
+        };
+        for (from, action, to) in successors {
+            if to as u64 >= count {
+                return Err(format!("a successor index {to} beyond its {count} states"));
+            }
+            if !model.states[from as usize].terminal.contains(action) {
+                model.states[to as usize].predecessors.push((from, action));
+            }
+        }
+        // In (state, action) order, as `observe` keeps them.
+        for known in &mut model.states {
+            known.predecessors.sort_unstable();
+        }
+        Ok((model, r.0))
+    }
+}
+
+/// Little-endian fields from the front of a byte slice.
+pub(crate) struct Reader<'a>(pub &'a [u8]);
+
+impl<'a> Reader<'a> {
+    pub fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+        if self.0.len() < n {
+            return Err("it ends early".into());
+        }
+        let (head, rest) = self.0.split_at(n);
+        self.0 = rest;
+        Ok(head)
+    }
+
+    pub fn u32(&mut self) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
+    }
+
+    pub fn u64(&mut self) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tabletop_grid::{Effect, Info};
+
+    fn step(to: u64, reward: f32, status: Status) -> Step {
+        Step {
+            observation: StateCode(to),
+            reward,
+            terminated: status != Status::Running,
+            truncated: false,
+            info: Info {
+                effect: Effect::NoOp,
+                status,
+                truncation: None,
+            },
+        }
+    }
+
+    #[test]
+    fn records_outcomes_depths_and_predecessors() {
+        let mut m = Model::new();
+        m.see(StateCode(10), 0);
+        assert!(m.observe(
+            StateCode(10),
+            Action::GoRight,
+            &step(11, -0.01, Status::Running)
+        ));
+        assert!(!m.observe(
+            StateCode(10),
+            Action::GoRight,
+            &step(11, -0.01, Status::Running)
+        ));
+        assert!(m.observe(
+            StateCode(11),
+            Action::Clean,
+            &step(11, -1.0, Status::Failed)
+        ));
+        assert!(m.observe(StateCode(11), Action::PickUp, &step(12, 1.0, Status::Final)));
+        let k = m.get(StateCode(11)).unwrap();
+        assert_eq!(k.depth, 1);
+        assert_eq!(k.predecessors(), &[(0, Action::GoRight)]);
+        assert_eq!(k.safe(), [Action::PickUp].into_iter().collect());
+        assert!(m.goal_found());
+        assert_eq!(m.get(StateCode(12)).unwrap().depth, 2);
+        // Experience overrides the labels: PickUp was seen safe, Clean seen to fail.
+        let afforded: ActionMask = [Action::Clean, Action::GoLeft].into_iter().collect();
+        let corrected = m.correct(StateCode(11), afforded);
+        assert_eq!(
+            corrected,
+            [Action::PickUp, Action::GoLeft].into_iter().collect()
+        );
+
+        let mut bytes = Vec::new();
+        m.write_to(&mut bytes);
+        bytes.push(42);
+        let (back, rest) = Model::read_from(&bytes, 5, 1536).unwrap();
+        assert_eq!(back, m);
+        assert_eq!(rest, &[42]);
+        assert!(Model::read_from(&bytes[..bytes.len() - 3], 5, 1536).is_err());
+        assert!(Model::read_from(&bytes, 5, 11).is_err());
+    }
+}

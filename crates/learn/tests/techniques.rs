@@ -1,0 +1,246 @@
+//! The techniques beyond the paper's: each deterministic, each resumable from a saved
+//! experience, the adaptive shield surviving wrong labels, and the best method learning 5x1.
+
+use tabletop_grid::{Action, ActionMask, Affordances, Env, GridEnv, Scene, StateCode};
+use tabletop_learn::{
+    AffordanceSpec, Checkpoint, DEFAULT_DENSE_BUDGET, EpisodeRecord, Experience, Exploration,
+    Method, Mode, NoObserver, OracleNoise, Outcome, RunSpec, SarsaConfig, Techniques, evaluate,
+    run_all,
+};
+
+fn spec(scene: Scene, method: Method, episodes: u32, seed: u64) -> RunSpec {
+    RunSpec {
+        scene,
+        method,
+        sarsa: SarsaConfig::default(),
+        episodes,
+        max_steps: 100,
+        seed,
+        eval_episodes: 10,
+        dense_budget: DEFAULT_DENSE_BUDGET,
+    }
+}
+
+fn oracle(noise: OracleNoise) -> AffordanceSpec {
+    AffordanceSpec::Oracle {
+        accuracy: 0.9,
+        noise,
+    }
+}
+
+/// Each technique alone, and the best method.
+fn variants() -> Vec<Method> {
+    let with = |mode, techniques| Method {
+        affordances: oracle(OracleNoise::PerQuery),
+        mode,
+        techniques,
+    };
+    vec![
+        with(
+            Mode::Explore,
+            Techniques {
+                lambda: 0.8,
+                ..Techniques::default()
+            },
+        ),
+        with(
+            Mode::Shield,
+            Techniques {
+                planning: 10,
+                ..Techniques::default()
+            },
+        ),
+        with(
+            Mode::Shield,
+            Techniques {
+                exploration: Exploration::Frontier,
+                ..Techniques::default()
+            },
+        ),
+        Method::frontier(oracle(OracleNoise::Fixed)),
+    ]
+}
+
+#[test]
+fn every_technique_is_deterministic_at_any_thread_count() {
+    let scene = Scene::paper(3, 2).unwrap();
+    for method in variants() {
+        let specs: Vec<_> = (0..4)
+            .map(|seed| spec(scene, method.clone(), 200, seed))
+            .collect();
+        let keep = |_: &RunSpec, r: tabletop_learn::RunResult| (r.records, r.q, r.evaluation);
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let a = one.install(|| run_all(&specs, keep));
+        let b = two.install(|| run_all(&specs, keep));
+        assert_eq!(a, b, "{}", method.label());
+        assert_ne!(a[0].0, a[1].0, "{}: seeds differ", method.label());
+    }
+}
+
+/// Trains `first` episodes, saves the Q-table, the experience and the learner's state as the
+/// CLI does, reads them back into a fresh agent and trains to `total`: the records and the
+/// Q-table are those of an uninterrupted run.
+#[test]
+fn every_technique_resumes_as_if_uninterrupted() {
+    let scene = Scene::paper(3, 1).unwrap();
+    let grid = scene.grid;
+    for method in variants() {
+        let run = spec(scene, method.clone(), 120, 5);
+        let uninterrupted = run.run();
+
+        let mut env = GridEnv::new(scene, run.max_steps);
+        let mut source = method.affordances.build_for_run(grid, run.seed);
+        let mut learner = run.learner(&env);
+        let mut records: Vec<EpisodeRecord> = (0..50)
+            .map(|_| learner.run_episode(&mut env, &mut source, &mut NoObserver))
+            .collect();
+        let q_bytes = Checkpoint {
+            grid,
+            q: learner.q.clone(),
+        }
+        .to_bytes();
+        let experience = learner.experience().map(|e| e.to_bytes(&grid));
+        let state = learner.state();
+        let stream = source.stream();
+        drop(learner);
+
+        let mut env = GridEnv::new(scene, run.max_steps);
+        let mut source = method.affordances.build_for_run(grid, run.seed);
+        if let Some(stream) = stream {
+            source.set_stream(stream);
+        }
+        let mut learner = run.learner(&env).resume(state);
+        learner.q = Checkpoint::from_bytes(&q_bytes).unwrap().q;
+        if let Some(bytes) = experience {
+            let e = Experience::from_bytes(&bytes, &grid, method.techniques, run.max_steps);
+            learner.set_experience(e.unwrap());
+        }
+        records
+            .extend((50..120).map(|_| learner.run_episode(&mut env, &mut source, &mut NoObserver)));
+        let same = records == uninterrupted.records && learner.q == uninterrupted.q;
+        assert!(same, "{}: the resumed run differs", method.label());
+    }
+}
+
+#[test]
+fn a_damaged_experience_file_is_refused() {
+    let scene = Scene::paper(3, 1).unwrap();
+    let run = spec(scene, Method::frontier(oracle(OracleNoise::Fixed)), 20, 1);
+    let mut env = GridEnv::new(scene, 100);
+    let mut source = run.method.affordances.build_for_run(scene.grid, 1);
+    let mut learner = run.learner(&env);
+    for _ in 0..20 {
+        learner.run_episode(&mut env, &mut source, &mut NoObserver);
+    }
+    let bytes = learner.experience().unwrap().to_bytes(&scene.grid);
+    let read = |b: &[u8], grid| Experience::from_bytes(b, grid, Techniques::BEST, 100);
+    assert!(read(&bytes, &scene.grid).is_ok());
+    let mut flipped = bytes.clone();
+    flipped[40] ^= 1;
+    assert!(
+        read(&flipped, &scene.grid)
+            .unwrap_err()
+            .contains("checksum")
+    );
+    assert!(read(&bytes[..bytes.len() / 2], &scene.grid).is_err());
+    assert!(
+        read(b"TTQTABLE", &scene.grid)
+            .unwrap_err()
+            .contains("TTEXPERI")
+    );
+    let other = Scene::paper(4, 1).unwrap().grid;
+    assert!(read(&bytes, &other).unwrap_err().contains("3x1"));
+}
+
+/// A source that is wrong about Pick Up in every state: it forbids it, which cuts every route.
+struct NoPickUp(ActionMask);
+impl Affordances for NoPickUp {
+    fn afforded(&mut self, _: StateCode) -> ActionMask {
+        let mut a = self.0;
+        a.remove(Action::PickUp);
+        a
+    }
+}
+
+#[test]
+fn the_adaptive_shield_survives_a_label_that_cuts_every_route() {
+    let scene = Scene::paper(3, 1).unwrap();
+    let run_with = |mode| {
+        let method = Method {
+            affordances: AffordanceSpec::None,
+            mode,
+            techniques: Techniques::BEST,
+        };
+        let run = spec(scene, method, 300, 2);
+        let mut env = GridEnv::new(scene, 100);
+        let mut source = NoPickUp(scene.grid.all_actions());
+        let mut learner = run.learner(&env);
+        let records: Vec<_> = (0..300)
+            .map(|_| learner.run_episode(&mut env, &mut source, &mut NoObserver))
+            .collect();
+        let eval = evaluate(
+            &mut env,
+            &learner.q,
+            &mut learner.shielded(&mut source, &scene.grid),
+            mode,
+            10,
+            2,
+        );
+        (records, eval)
+    };
+    let (shielded, eval) = run_with(Mode::Shield);
+    assert!(shielded.iter().all(|r| r.outcome != Outcome::Final));
+    assert_eq!(eval.success_rate(), 0.0);
+    let (adaptive, eval) = run_with(Mode::Adaptive);
+    assert!(adaptive.iter().any(|r| r.outcome == Outcome::Final));
+    assert_eq!(eval.success_rate(), 1.0);
+    assert!(eval.mean_std().mean >= 0.7, "{:?}", eval.mean_std());
+}
+
+#[test]
+fn the_best_method_learns_5x1_with_few_failures() {
+    let scene = Scene::paper(5, 1).unwrap();
+    let method = Method::frontier(oracle(OracleNoise::Fixed));
+    let specs: Vec<_> = (0..4)
+        .map(|seed| spec(scene, method.clone(), 1000, seed))
+        .collect();
+    let results = run_all(&specs, |_, r| {
+        let failures = r
+            .records
+            .iter()
+            .filter(|e| e.outcome == Outcome::Failed)
+            .count();
+        (r.evaluation.mean_std().mean, failures)
+    });
+    for (seed, (ret, failures)) in results.iter().enumerate() {
+        assert!(*ret >= 0.7, "seed {seed}: greedy return {ret}");
+        // Classic SARSA fails in about 580 episodes of 1000 here.
+        assert!(*failures < 100, "seed {seed}: {failures} failures");
+    }
+}
+
+#[test]
+fn a_run_stores_its_q_table_by_what_it_can_visit() {
+    use tabletop_learn::Storage;
+    let big = Scene::paper(3, 3).unwrap();
+    let method = Method::frontier(oracle(OracleNoise::Fixed));
+    let env = GridEnv::new(big, 100);
+    assert_eq!(
+        spec(big, method.clone(), 1000, 0).learner(&env).q.storage(),
+        Storage::Sparse
+    );
+    let seven = Scene::paper(7, 1).unwrap();
+    let env = GridEnv::new(seven, 100);
+    assert_eq!(
+        spec(seven, method, 1000, 0).learner(&env).q.storage(),
+        Storage::Dense
+    );
+    let _ = env.grid();
+}
