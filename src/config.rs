@@ -9,7 +9,8 @@ use clap::Args;
 use serde::{Deserialize, Serialize};
 use tabletop_grid::Grid;
 use tabletop_learn::{
-    AffordanceSpec, DEFAULT_DENSE_BUDGET, Method, Mode, OracleNoise, RunSpec, SarsaConfig,
+    AffordanceSpec, DEFAULT_DENSE_BUDGET, Exploration, Method, Mode, OracleNoise, RunSpec,
+    SarsaConfig, Techniques,
 };
 
 use crate::scene_file::{LoadedScene, SceneFile};
@@ -68,6 +69,10 @@ impl RunConfig {
         let table = &config.scene.table;
         let grid = Grid::new(table.width, table.height)
             .map_err(|e| anyhow!("{}: scene.table: {e}", path.display()))?;
+        config
+            .method
+            .validate()
+            .map_err(|e| anyhow!("{}: method.{e}", path.display()))?;
         load_affordances(&mut config.method, grid)
             .map_err(|e| anyhow!("{}: method.affordances: {e}", path.display()))?;
         Ok(config)
@@ -89,6 +94,17 @@ fn parse_mode(s: &str) -> Result<Mode, String> {
 
 fn parse_noise(s: &str) -> Result<OracleNoise, String> {
     OracleNoise::parse(s)
+}
+
+fn parse_exploration(s: &str) -> Result<Exploration, String> {
+    Exploration::parse(s)
+}
+
+fn parse_planning(s: &str) -> Result<u32, String> {
+    s.parse::<i64>()
+        .ok()
+        .and_then(|n| u32::try_from(n).ok())
+        .ok_or_else(|| format!("`{s}` is out of range: expected a whole number of backups ≥ 0"))
 }
 
 fn parse_source(s: &str) -> Result<String, String> {
@@ -136,10 +152,25 @@ pub struct MethodArgs {
     /// When the oracle's wrong labels are drawn: `fixed` (once per state and action) or `per-query`.
     #[arg(long, default_value = "fixed", value_parser = parse_noise)]
     pub oracle_noise: OracleNoise,
-    /// `explore` (the paper's Algorithm 2: affordances restrict exploration) or `shield` (they
-    /// restrict the greedy choice too).
+    /// `explore` (the paper's Algorithm 2: affordances restrict exploration), `shield` (they
+    /// restrict the greedy choice too) or `adaptive` (a shield that experience corrects; needs
+    /// `--exploration frontier`).
     #[arg(long, default_value = "explore", value_parser = parse_mode)]
     pub mode: Mode,
+    /// Trace decay λ of SARSA(λ), in [0, 1] (0: the paper's one-step SARSA).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub lambda: f64,
+    /// Prioritized-sweeping backups on the model of the transitions seen so far, after each
+    /// environment step (0: no planning).
+    #[arg(long, default_value = "0", value_parser = parse_planning, allow_negative_numbers = true)]
+    pub planning: u32,
+    /// `epsilon-greedy` (the paper's) or `frontier` (until the goal is first reached, return to
+    /// the deepest known state with an untried afforded action and try it).
+    #[arg(long, default_value = "epsilon-greedy", value_parser = parse_exploration)]
+    pub exploration: Exploration,
+    /// The project's best method: `--exploration frontier --planning 50 --mode adaptive`.
+    #[arg(long, conflicts_with_all = ["mode", "lambda", "planning", "exploration"])]
+    pub best: bool,
 }
 
 impl MethodArgs {
@@ -162,10 +193,23 @@ impl MethodArgs {
                 self.accuracy
             );
         }
-        Ok(Method {
-            affordances,
-            mode: self.mode,
-        })
+        let method = if self.best {
+            Method::frontier(affordances)
+        } else {
+            Method {
+                affordances,
+                mode: self.mode,
+                techniques: Techniques {
+                    lambda: self.lambda,
+                    planning: self.planning,
+                    exploration: self.exploration,
+                },
+            }
+        };
+        method
+            .validate()
+            .map_err(|e| anyhow!("--{}", e.replacen(" = ", " ", 1)))?;
+        Ok(method)
     }
 }
 

@@ -203,7 +203,38 @@ fn bad_input_gets_one_clear_error_and_writes_nothing() {
         ),
         (
             vec!["--scene", "scenes/3x1.toml", "--mode", "sometimes"],
-            "expected explore or shield",
+            "expected explore, shield or adaptive",
+        ),
+        (
+            vec!["--scene", "scenes/3x1.toml", "--lambda", "1.5"],
+            "--lambda 1.5 is out of range: expected a number in [0, 1]",
+        ),
+        (
+            vec!["--scene", "scenes/3x1.toml", "--planning", "-3"],
+            "expected a whole number of backups ≥ 0",
+        ),
+        (
+            vec!["--scene", "scenes/3x1.toml", "--exploration", "curious"],
+            "expected epsilon-greedy or frontier",
+        ),
+        (
+            vec![
+                "--scene",
+                "scenes/3x1.toml",
+                "--affordances",
+                "oracle",
+                "--mode",
+                "adaptive",
+            ],
+            "it needs the frontier exploration",
+        ),
+        (
+            vec!["--scene", "scenes/3x1.toml", "--best"],
+            "but affordances = none",
+        ),
+        (
+            vec!["--scene", "scenes/3x1.toml", "--best", "--mode", "shield"],
+            "cannot be used with",
         ),
         (
             vec!["--scene", "scenes/3x1.toml", "--affordances", "psychic"],
@@ -531,10 +562,18 @@ fn physics_training_resumes_after_ctrl_c_or_kill_as_if_never_stopped() {
     assert_eq!(summary["backend"], "physics");
     assert!(!Path::new(&whole).join("progress.json").exists());
 
-    for signal in ["-INT", "-KILL"] {
-        let cut = path(dir.path(), &format!("cut{signal}"));
+    // The best method keeps a model of what it saw: it resumes from it too.
+    let best = path(dir.path(), "best");
+    let args = physics_train(&best, &["--best"]);
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    for (signal, extra, whole) in [
+        ("-INT", &[][..], &whole),
+        ("-KILL", &[][..], &whole),
+        ("-KILL", &["--best"][..], &best),
+    ] {
+        let cut = path(dir.path(), &format!("cut{signal}{}", extra.len()));
         let mut child = Command::new(env!("CARGO_BIN_EXE_tabletop"))
-            .args(physics_train(&cut, &[]))
+            .args(physics_train(&cut, extra))
             .current_dir(env!("CARGO_MANIFEST_DIR"))
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
@@ -558,7 +597,14 @@ fn physics_training_resumes_after_ctrl_c_or_kill_as_if_never_stopped() {
             assert!(text.contains("trained 12 episodes"), "{text}");
         }
         for file in ["episodes.csv", "q.bin"] {
-            assert_eq!(read(&whole, file), read(&cut, file), "{signal}: {file}");
+            assert_eq!(
+                read(whole, file),
+                read(&cut, file),
+                "{signal} {extra:?}: {file}"
+            );
+        }
+        if !extra.is_empty() {
+            assert_eq!(read(whole, "experience.bin"), read(&cut, "experience.bin"));
         }
     }
     refused(&["train", "--resume", "--out", &whole], "nothing to resume");

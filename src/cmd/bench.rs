@@ -373,6 +373,7 @@ fn affordances(args: &BenchArgs) -> Result<()> {
             table: Some(std::sync::Arc::new(table)),
         },
         mode: Mode::Explore,
+        techniques: Default::default(),
     };
     let cases = vec![
         sarsa_case(&size, args.seconds)?,

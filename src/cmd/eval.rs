@@ -90,10 +90,24 @@ pub fn run(args: EvalArgs) -> Result<()> {
     // The oracle of the training run, with the same wrong labels.
     let run_seed = config.as_ref().map_or(0, |c| c.seed);
     let mut affordances = method.affordances.build_for_run(grid, run_seed);
+    // An adaptive shield acts on the labels its experience corrected.
+    let experience = match (&config, method.mode) {
+        (Some(config), tabletop_learn::Mode::Adaptive) => {
+            let spec = config.spec(&loaded);
+            let dir = args.policy.parent().unwrap_or(std::path::Path::new("."));
+            Some(crate::cmd::train::read_experience(dir, &spec)?)
+        }
+        _ => None,
+    };
+    let mut shielded = tabletop_learn::Shielded {
+        source: &mut affordances,
+        model: experience.as_ref().map(|e| &e.model),
+        all: grid.all_actions(),
+    };
     let evaluation = evaluate(
         &mut env,
         &checkpoint.q,
-        &mut affordances,
+        &mut shielded,
         method.mode,
         args.episodes,
         args.seed,

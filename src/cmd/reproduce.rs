@@ -62,9 +62,12 @@ pub struct ReproduceArgs {
     /// models, in --out/models and reused when it matches).
     #[arg(long, value_delimiter = ',', default_value = "mlp,transformer")]
     learned: Vec<String>,
-    /// Table sizes that get learned models, among --sizes.
+    /// Table sizes that get a learned MLP, among --sizes [default: every size].
+    #[arg(long, value_delimiter = ',')]
+    learned_sizes: Option<Vec<String>>,
+    /// Table sizes that get a learned transformer, among --sizes (it takes minutes per table).
     #[arg(long, value_delimiter = ',', default_value = "3x1,2x2,3x2")]
-    learned_sizes: Vec<String>,
+    transformer_sizes: Vec<String>,
     /// Optimiser steps per model [default: those of `tabletop affordances train`].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     model_steps: Option<u64>,
@@ -107,8 +110,16 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         learned: Vec::new(),
     };
     let kinds = learned_kinds(&args.learned)?;
-    for size in &args.learned_sizes {
-        crate::cmd::parse_size(size).map_err(|e| anyhow::anyhow!("--learned-sizes: {e}"))?;
+    for (flag, list) in [
+        (
+            "--learned-sizes",
+            args.learned_sizes.as_deref().unwrap_or_default(),
+        ),
+        ("--transformer-sizes", &args.transformer_sizes),
+    ] {
+        for size in list {
+            crate::cmd::parse_size(size).map_err(|e| anyhow::anyhow!("{flag}: {e}"))?;
+        }
     }
     prepare_dir(&args.out, "report.json", args.force)?;
     let pool = {
@@ -151,9 +162,10 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
 
     let out = &args.out;
     for size in &report.sizes {
-        let figure = report.figure(size);
-        let path = out.join(format!("figure_{}.png", size.size));
-        write_atomic_with(&path, |temp| Ok(figure.save_png(temp, 960, 600)?))?;
+        for (suffix, figure) in report.figures(size) {
+            let path = out.join(format!("figure_{}{suffix}.png", size.size));
+            write_atomic_with(&path, |temp| Ok(figure.save_png(temp, 1200, 600)?))?;
+        }
     }
     let markdown = report.to_markdown();
     write_atomic(&out.join("report.md"), markdown.as_bytes())?;
@@ -209,9 +221,20 @@ fn learn_models(
     }
     let dir = args.out.join("models");
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let learned_at: Vec<usize> = (0..config.scenes.len())
-        .filter(|&i| args.learned_sizes.contains(&config.scenes[i].0))
-        .collect();
+    let sizes_of = |kind: ModelKind| -> Vec<usize> {
+        (0..config.scenes.len())
+            .filter(|&i| {
+                let size = &config.scenes[i].0;
+                match kind {
+                    ModelKind::Transformer => args.transformer_sizes.contains(size),
+                    _ => args.learned_sizes.as_ref().is_none_or(|s| s.contains(size)),
+                }
+            })
+            .collect()
+    };
+    let mut learned_at: Vec<usize> = kinds.iter().flat_map(|&k| sizes_of(k)).collect();
+    learned_at.sort_unstable();
+    learned_at.dedup();
     let datasets: Vec<(usize, Dataset)> = learned_at
         .iter()
         .map(|&i| {
@@ -234,7 +257,13 @@ fn learn_models(
         .collect::<Result<_>>()?;
     let jobs: Vec<(ModelKind, usize, &Dataset)> = kinds
         .iter()
-        .flat_map(|&k| datasets.iter().map(move |(i, d)| (k, *i, d)))
+        .flat_map(|&k| {
+            let at = sizes_of(k);
+            datasets
+                .iter()
+                .filter(move |(i, _)| at.contains(i))
+                .map(move |(i, d)| (k, *i, d))
+        })
         .collect();
     let progress = bar(jobs.len() as u64, "models");
     let trained: Vec<Result<LearnedModel>> = jobs
@@ -280,7 +309,7 @@ fn learn_models(
         .iter()
         .map(|kind| {
             let mut models = vec![None; config.scenes.len()];
-            for &i in &learned_at {
+            for i in sizes_of(*kind) {
                 models[i] = Some(trained.next().expect("one per job")?);
             }
             Ok(LearnedModels {

@@ -11,8 +11,8 @@ use clap::Args;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use tabletop_learn::{
-    Checkpoint, EpisodeRecord, Learner, LearnerState, MeanStd, QTable, RunSpec, TrainingSummary,
-    episodes_csv, evaluate, moving_average,
+    Checkpoint, EpisodeRecord, Experience, Learner, LearnerState, MeanStd, RunSpec,
+    TrainingSummary, episodes_csv, evaluate, moving_average,
 };
 use tabletop_report::{Curve, Figure, Stroke};
 
@@ -169,6 +169,7 @@ fn write_checkpoint(
         q: learner.q.clone(),
     };
     write_atomic(&out.join("q.bin"), &checkpoint.to_bytes())?;
+    write_experience(out, spec, learner)?;
     write_atomic(&out.join("episodes.csv"), episodes_csv(records).as_bytes())?;
     let progress = Progress {
         format: PROGRESS_FORMAT,
@@ -180,6 +181,36 @@ fn write_checkpoint(
         &out.join("progress.json"),
         serde_json::to_string(&progress)?.as_bytes(),
     )
+}
+
+/// `experience.bin`: what a learner using techniques beyond the paper's keeps besides its
+/// Q-table (the model of what it saw, the planning queue).
+fn write_experience(out: &Path, spec: &RunSpec, learner: &Learner) -> Result<()> {
+    match learner.experience() {
+        Some(e) => write_atomic(&out.join(EXPERIENCE_FILE), &e.to_bytes(&spec.scene.grid)),
+        None => Ok(()),
+    }
+}
+
+pub const EXPERIENCE_FILE: &str = "experience.bin";
+
+/// Reads the `experience.bin` beside a run's `q.bin`, for a run of `spec`.
+pub fn read_experience(dir: &Path, spec: &RunSpec) -> Result<Experience> {
+    let path = dir.join(EXPERIENCE_FILE);
+    let bytes = std::fs::read(&path).with_context(|| {
+        format!(
+            "cannot read {}: a run with {} keeps its experience there",
+            path.display(),
+            spec.method.label()
+        )
+    })?;
+    Experience::from_bytes(
+        &bytes,
+        &spec.scene.grid,
+        spec.method.techniques,
+        spec.max_steps,
+    )
+    .map_err(|e| anyhow!("{}: {e}", path.display()))
 }
 
 pub fn run(args: TrainArgs) -> Result<()> {
@@ -220,13 +251,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         write_atomic(&out.join("config.toml"), config.to_toml().as_bytes())?;
     }
     let mut affordances = spec.method.affordances.build_for_run(grid, spec.seed);
-    let mut learner = Learner::new(
-        QTable::new(&grid, spec.dense_budget),
-        spec.sarsa,
-        spec.method.mode,
-        &env,
-        spec.seed,
-    );
+    let mut learner = spec.learner(&env);
     let mut records = Vec::new();
     if args.resume {
         let q_path = out.join("q.bin");
@@ -252,6 +277,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
         }
         learner.q = checkpoint.q;
         learner = learner.resume(progress.learner);
+        if learner.experience().is_some() {
+            learner.set_experience(read_experience(&out, &spec)?);
+        }
         if let Some(stream) = progress.affordance_stream {
             affordances.set_stream(stream);
         }
@@ -312,11 +340,12 @@ pub fn run(args: TrainArgs) -> Result<()> {
         curves.finish()?;
     }
     let seconds = started.elapsed().as_secs_f64();
+    learner.consolidate();
 
     let evaluation = evaluate(
         &mut env,
         &learner.q,
-        &mut affordances,
+        &mut learner.shielded(&mut affordances, &grid),
         spec.method.mode,
         spec.eval_episodes,
         spec.seed,
@@ -343,6 +372,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     };
 
     write_atomic(&out.join("episodes.csv"), episodes_csv(&records).as_bytes())?;
+    write_experience(&out, &spec, &learner)?;
     let checkpoint = Checkpoint { grid, q: learner.q };
     write_atomic(&out.join("q.bin"), &checkpoint.to_bytes())?;
     let returns: Vec<f64> = records.iter().map(|r| r.ret).collect();

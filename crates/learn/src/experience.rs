@@ -81,7 +81,7 @@ impl Techniques {
         }
         if mode == Mode::Adaptive && self.exploration != Exploration::Frontier {
             return Err(
-                "mode = adaptive corrects the shield when the frontier explorer is stuck: it needs exploration = frontier".into(),
+                "mode = adaptive corrects the shield when the frontier explorer is stuck: it needs the frontier exploration".into(),
             );
         }
         Ok(())
@@ -416,5 +416,53 @@ impl Experience {
         experience.model = model;
         experience.sweeper = Sweeper::from_entries(&entries);
         Ok(experience)
+    }
+}
+
+impl Experience {
+    /// The policy a planning agent deploys: its values planned on the model alone. A known pair
+    /// is worth what the known transitions make of it (the shortest known route to the final
+    /// state, or the value of never reaching it); a pair it never tried is worth −1, as a
+    /// failure, so that the deployed policy takes only what it has seen work.
+    pub fn consolidate(&self, q: &mut QTable, gamma: f32) {
+        let model = &self.model;
+        // Breadth-first backwards from the pairs that reach the final state: steps to it.
+        let mut to_goal = vec![u32::MAX; model.len()];
+        let mut queue = std::collections::VecDeque::new();
+        for i in 0..model.len() as StateIndex {
+            let k = model.state(i);
+            let reaches = k.terminal.iter().any(|a| !k.failed.contains(a));
+            if reaches {
+                to_goal[i as usize] = 1;
+                queue.push_back(i);
+            }
+        }
+        while let Some(i) = queue.pop_front() {
+            for &(pred, _) in model.state(i).predecessors() {
+                if to_goal[pred as usize] == u32::MAX {
+                    to_goal[pred as usize] = to_goal[i as usize] + 1;
+                    queue.push_back(pred);
+                }
+            }
+        }
+        // V(k steps from the goal) = γ^(k−1)·1 − 0.01·(1 − γ^(k−1))/(1 − γ), from the rewards
+        // the model saw; a state with no known route keeps the value of looping forever.
+        let step_reward = -0.01f32;
+        let loop_value = step_reward / (1.0 - gamma);
+        let value = |k: u32| match k {
+            u32::MAX => loop_value,
+            k => gamma.powi(k as i32 - 1) * (1.0 - loop_value) + loop_value,
+        };
+        for i in 0..model.len() as StateIndex {
+            let known = model.state(i);
+            for a in ActionMask::first(q.action_count()).iter() {
+                let v = match known.outcome(a) {
+                    None => -1.0,
+                    Some((r, _, true)) => r,
+                    Some((r, next, false)) => r + gamma * value(to_goal[next as usize]),
+                };
+                *q.value_mut(known.code, a) = v;
+            }
+        }
     }
 }

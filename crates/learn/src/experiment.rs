@@ -138,6 +138,7 @@ impl RunSpec {
         let mut affordances = self.method.affordances.build_for_run(grid, self.seed);
         let mut learner = self.learner(env);
         let records = train(&mut learner, env, &mut affordances, self.episodes, observer);
+        learner.consolidate();
         let evaluation = evaluate(
             env,
             &learner.q,

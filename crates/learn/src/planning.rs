@@ -43,8 +43,9 @@ impl PartialOrd for Entry {
 #[derive(Clone, Debug, Default)]
 pub struct Sweeper {
     queue: BinaryHeap<Entry>,
-    /// The priority each queued pair is queued with; a popped entry that differs is stale.
-    queued: FxHashMap<(StateIndex, Action), f32>,
+    /// The priority and insertion number each queued pair is queued with; a popped entry that
+    /// differs is stale.
+    queued: FxHashMap<(StateIndex, Action), (f32, u64)>,
     seq: u64,
 }
 
@@ -77,10 +78,10 @@ impl Sweeper {
         if p <= THETA {
             return;
         }
-        let slot = self.queued.entry((state, action)).or_insert(0.0);
-        if p > *slot {
-            *slot = p;
+        let slot = self.queued.entry((state, action)).or_insert((0.0, 0));
+        if p > slot.0 {
             self.seq += 1;
+            *slot = (p, self.seq);
             self.queue.push(Entry {
                 priority: p,
                 seq: self.seq,
@@ -118,7 +119,7 @@ impl Sweeper {
         let mut done = 0;
         while done < n {
             let Some(entry) = self.queue.pop() else { break };
-            if self.queued.get(&(entry.state, entry.action)) != Some(&entry.priority) {
+            if self.queued.get(&(entry.state, entry.action)) != Some(&(entry.priority, entry.seq)) {
                 continue; // superseded by a later push with a higher priority
             }
             self.queued.remove(&(entry.state, entry.action));
@@ -139,7 +140,7 @@ impl Sweeper {
         let mut live: Vec<Entry> = self
             .queue
             .iter()
-            .filter(|e| self.queued.get(&(e.state, e.action)) == Some(&e.priority))
+            .filter(|e| self.queued.get(&(e.state, e.action)) == Some(&(e.priority, e.seq)))
             .copied()
             .collect();
         live.sort_unstable_by(|a, b| b.cmp(a));

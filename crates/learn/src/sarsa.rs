@@ -197,6 +197,18 @@ impl Learner {
         }
     }
 
+    /// At the end of training: a planning agent takes its values from its model
+    /// ([`Experience::consolidate`]); any other keeps its Q-table.
+    pub fn consolidate(&mut self) {
+        if let Some(e) = self
+            .experience
+            .as_deref()
+            .filter(|e| e.techniques.planning > 0)
+        {
+            e.consolidate(&mut self.q, self.config.gamma as f32);
+        }
+    }
+
     /// Episodes run so far.
     pub fn episodes(&self) -> u32 {
         self.episodes

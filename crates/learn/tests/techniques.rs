@@ -124,6 +124,7 @@ fn every_technique_resumes_as_if_uninterrupted() {
         }
         records
             .extend((50..120).map(|_| learner.run_episode(&mut env, &mut source, &mut NoObserver)));
+        learner.consolidate();
         let same = records == uninterrupted.records && learner.q == uninterrupted.q;
         assert!(same, "{}: the resumed run differs", method.label());
     }
@@ -243,4 +244,41 @@ fn a_run_stores_its_q_table_by_what_it_can_visit() {
         Storage::Dense
     );
     let _ = env.grid();
+}
+
+/// From s0, GoRight reaches s1 (−0.01); from s1, Clean reaches the final state (+1), and
+/// PickUp fails. With γ = 0.9 the model's values are: Q(s1, Clean) = 1, Q(s1, PickUp) = −1,
+/// Q(s0, GoRight) = −0.01 + 0.9·1 = 0.89, and −1 for every pair never tried.
+#[test]
+fn a_planning_agent_deploys_the_values_of_its_model_by_hand() {
+    use tabletop_grid::{Effect, Info, Status, Step};
+    let step = |to: u64, reward: f32, status: Status| Step {
+        observation: StateCode(to),
+        reward,
+        terminated: status != Status::Running,
+        truncated: false,
+        info: Info {
+            effect: Effect::NoOp,
+            status,
+            truncation: None,
+        },
+    };
+    let grid = Scene::paper(3, 1).unwrap().grid;
+    let mut e = Experience::new(Techniques::BEST, 100);
+    let (s0, s1) = (StateCode(3), StateCode(4));
+    e.model.see(s0, 0);
+    e.model
+        .observe(s0, Action::GoRight, &step(4, -0.01, Status::Running));
+    e.model
+        .observe(s1, Action::Clean, &step(9, 1.0, Status::Final));
+    e.model
+        .observe(s1, Action::PickUp, &step(4, -1.0, Status::Failed));
+    let mut q = tabletop_learn::QTable::new(&grid, u64::MAX);
+    *q.value_mut(s0, Action::GoLeft) = 0.5; // an optimistic value of a pair never tried
+    e.consolidate(&mut q, 0.9);
+    assert_eq!(q.get(s1, Action::Clean), 1.0);
+    assert_eq!(q.get(s1, Action::PickUp), -1.0);
+    assert!((q.get(s0, Action::GoRight) - 0.89).abs() < 1e-6);
+    assert_eq!(q.get(s0, Action::GoLeft), -1.0);
+    assert_eq!(q.get(s1, Action::GoRight), -1.0);
 }

@@ -3,6 +3,7 @@
 use std::path::Path;
 use std::sync::Once;
 
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use thiserror::Error;
 
@@ -28,7 +29,8 @@ pub enum Stroke {
 #[derive(Clone, Debug)]
 pub struct Curve {
     pub label: String,
-    /// Index into the palette: blue, orange, green, red, purple.
+    /// Index into the palette (Matplotlib's ten: blue, orange, green, red, purple, brown,
+    /// pink, grey, olive, cyan).
     pub color: usize,
     pub stroke: Stroke,
     /// Line width in pixels.
@@ -66,13 +68,21 @@ pub struct Figure {
 }
 
 // Matplotlib's default cycle, so the paper's blue-solid / orange-dashed pairing reads the same.
-const PALETTE: [RGBColor; 5] = [
+const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
     RGBColor(214, 39, 40),
     RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
 ];
+
+/// Width of the legend column right of the plot, in pixels: the legend never covers data.
+const LEGEND_WIDTH: u32 = 300;
 
 impl Figure {
     /// Draws the figure to a PNG at `path` (`width × height` pixels).
@@ -91,6 +101,12 @@ impl Figure {
     fn draw(&self, path: &Path, width: u32, height: u32) -> Result<(), Box<dyn std::error::Error>> {
         let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
         root.fill(&WHITE)?;
+        let labelled = self.curves.iter().filter(|c| !c.label.is_empty()).count();
+        let (plot_area, legend_area) = if labelled > 0 {
+            root.split_horizontally(width.saturating_sub(LEGEND_WIDTH))
+        } else {
+            (root.clone(), root.margin(0, 0, width, 0))
+        };
         let n = self
             .curves
             .iter()
@@ -100,7 +116,7 @@ impl Figure {
             .max(2);
         let (y_min, y_max) = self.y_range.unwrap_or_else(|| self.data_range());
         let font = |size: u32| (FONT_NAME, size).into_font();
-        let mut chart = ChartBuilder::on(&root)
+        let mut chart = ChartBuilder::on(&plot_area)
             .caption(&self.title, font(22))
             .margin(12)
             .x_label_area_size(40)
@@ -142,25 +158,31 @@ impl Figure {
                 .map(|(x, &y)| (x as f64, y))
                 .collect();
             let style = color.mix(curve.opacity).stroke_width(curve.width);
-            let legend_style = style;
-            let series = match curve.stroke {
+            match curve.stroke {
                 Stroke::Solid => chart.draw_series(LineSeries::new(points, style))?,
                 Stroke::Dashed => chart.draw_series(DashedLineSeries::new(points, 10, 6, style))?,
                 Stroke::Dotted => chart.draw_series(DashedLineSeries::new(points, 3, 5, style))?,
             };
-            if !curve.label.is_empty() {
-                series
-                    .label(&curve.label)
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], legend_style));
-            }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font(font(14))
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(200, 200, 200))
-            .draw()?;
+        // The legend, in its own column: a sample of each line's colour and dash, then its label.
+        let mut y = 60;
+        for curve in self.curves.iter().filter(|c| !c.label.is_empty()) {
+            let color = PALETTE[curve.color % PALETTE.len()];
+            let style = color.mix(curve.opacity).stroke_width(curve.width.max(2));
+            let sample = [(12, y), (48, y)];
+            match curve.stroke {
+                Stroke::Solid => legend_area.draw(&PathElement::new(sample, style))?,
+                Stroke::Dashed => {
+                    legend_area.draw(&DashedPathElement::new(sample, 10, 6, style))?
+                }
+                Stroke::Dotted => legend_area.draw(&DashedPathElement::new(sample, 3, 5, style))?,
+            }
+            for (i, line) in wrap(&curve.label, 30).iter().enumerate() {
+                let at = (56, y - 8 + 16 * i as i32);
+                legend_area.draw(&Text::new(line.clone(), at, font(14)))?;
+            }
+            y += 16 * wrap(&curve.label, 30).len() as i32 + 12;
+        }
         root.present()?;
         Ok(())
     }
@@ -182,4 +204,21 @@ impl Figure {
             (lo - pad, hi + pad)
         }
     }
+}
+
+/// `text` in lines of at most about `width` characters, broken at spaces.
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines = vec![String::new()];
+    for word in text.split(' ') {
+        let line = lines.last_mut().expect("at least one line");
+        if !line.is_empty() && line.chars().count() + 1 + word.chars().count() > width {
+            lines.push(word.to_string());
+        } else {
+            if !line.is_empty() {
+                line.push(' ');
+            }
+            line.push_str(word);
+        }
+    }
+    lines
 }

@@ -74,35 +74,47 @@ pub struct LearnedModel {
 }
 
 impl ReproduceConfig {
-    /// The methods compared, in report order: classic, the oracle (explore, shield), then each
-    /// learned kind (explore, shield).
-    pub fn methods(&self) -> Vec<Method> {
-        let mut methods = vec![
-            Method::classic(),
-            Method::oracle(self.accuracy, Mode::Explore),
-            Method::oracle(self.accuracy, Mode::Shield),
+    /// The report's columns: a method and, for a learned source, the models it uses. In order:
+    /// classic, the oracle (explore, shield), each learned kind (explore, shield), then the
+    /// project's best method on the oracle and on the learned MLP.
+    fn columns(&self) -> Vec<(Method, Option<&LearnedModels>)> {
+        let oracle = Method::oracle(self.accuracy, Mode::Explore).affordances;
+        let model = |learned: &LearnedModels| AffordanceSpec::Model {
+            path: String::new(),
+            kind: learned.kind.clone(),
+            table: None,
+        };
+        let mut columns = vec![
+            (Method::classic(), None),
+            (Method::oracle(self.accuracy, Mode::Explore), None),
+            (Method::oracle(self.accuracy, Mode::Shield), None),
         ];
         for learned in &self.learned {
             for mode in [Mode::Explore, Mode::Shield] {
-                methods.push(Method {
-                    affordances: AffordanceSpec::Model {
-                        path: String::new(),
-                        kind: learned.kind.clone(),
-                        table: None,
-                    },
+                let method = Method {
+                    affordances: model(learned),
                     mode,
-                });
+                    techniques: Default::default(),
+                };
+                columns.push((method, Some(learned)));
             }
         }
-        methods
+        columns.push((Method::frontier(oracle), None));
+        if let Some(mlp) = self.learned.iter().find(|l| l.kind == "mlp") {
+            columns.push((Method::frontier(model(mlp)), Some(mlp)));
+        }
+        columns
+    }
+
+    /// The methods compared, in report order.
+    pub fn methods(&self) -> Vec<Method> {
+        self.columns().into_iter().map(|(m, _)| m).collect()
     }
 
     /// The methods run on the scene at `index`: a learned one only where its model exists.
     pub fn methods_for(&self, index: usize) -> Vec<Option<Method>> {
-        let learned = self.learned.iter().flat_map(|l| [l, l]);
-        self.methods()
+        self.columns()
             .into_iter()
-            .zip(std::iter::repeat_n(None, 3).chain(learned.map(Some)))
             .map(|(mut method, learned)| {
                 let Some(learned) = learned else {
                     return Some(method);
@@ -163,6 +175,12 @@ pub struct MethodReport {
     pub training_finals: MeanStd,
     /// Exploratory draws that affordances restricted, per run.
     pub restricted_explorations: MeanStd,
+    /// Seeds whose greedy policy returns at least [`SOLVED_RETURN`] on average.
+    pub seeds_solved: u32,
+    /// Seeds that reached the final state at least once in training, and the median first
+    /// episode that did among them.
+    pub seeds_reaching_goal: u32,
+    pub median_first_final_episode: Option<u32>,
     /// Per episode: the moving average of the return, mean and std over seeds.
     pub curve_mean: Vec<f64>,
     pub curve_std: Vec<f64>,
@@ -258,7 +276,16 @@ pub fn reproduce<E: Env>(
     }
 }
 
+/// A seed whose greedy return is at least this has solved its table: within 31 steps of the
+/// final state, 9 more than the longest optimum of the paper's sizes (7x1's 22).
+pub const SOLVED_RETURN: f64 = 0.7;
+
 fn method_report(method: &Method, runs: &[RunDigest]) -> MethodReport {
+    let mut firsts: Vec<u32> = runs
+        .iter()
+        .filter_map(|r| r.summary.first_final_episode)
+        .collect();
+    firsts.sort_unstable();
     let per_run =
         |f: &dyn Fn(&RunDigest) -> f64| MeanStd::of(&runs.iter().map(f).collect::<Vec<_>>());
     let eval_returns: Vec<f64> = runs
@@ -281,6 +308,12 @@ fn method_report(method: &Method, runs: &[RunDigest]) -> MethodReport {
         last_100_return: per_run(&|r| r.summary.mean_return_last_100),
         training_finals: per_run(&|r| r.summary.finals as f64),
         restricted_explorations: per_run(&|r| r.summary.restricted_explorations as f64),
+        seeds_solved: runs
+            .iter()
+            .filter(|r| MeanStd::of(&r.eval_returns).mean >= SOLVED_RETURN)
+            .count() as u32,
+        seeds_reaching_goal: firsts.len() as u32,
+        median_first_final_episode: firsts.get(firsts.len() / 2).copied(),
         curve_mean,
         curve_std,
     }
@@ -347,6 +380,8 @@ impl PaperReport {
         }
         md += &t.render();
 
+        md += &self.explanations();
+
         let mut section = |title: &str, cell: &dyn Fn(&MethodReport) -> String| {
             md += &format!("\n## {title}\n\n");
             let mut header = vec!["Dimensions".to_string()];
@@ -359,6 +394,10 @@ impl PaperReport {
             }
             md += &t.render();
         };
+        section(
+            &format!("Evaluation: seeds solved (greedy return ≥ {SOLVED_RETURN})"),
+            &|m| format!("{} of {}", m.seeds_solved, c.seeds),
+        );
         section("Evaluation: success rate of the greedy policy", &|m| {
             format!("{:.0}%", 100.0 * m.evaluation_success_rate)
         });
@@ -398,18 +437,39 @@ impl PaperReport {
             c.window
         );
         for size in &self.sizes {
-            md += &format!("![{0} table](figure_{0}.png)\n\n", size.size);
+            for (suffix, figure) in self.figures(size) {
+                md += &format!("![{}](figure_{}{suffix}.png)\n\n", figure.title, size.size);
+            }
         }
         md
     }
 
-    /// The Figure-2-style plot of one table size.
-    pub fn figure(&self, size: &SizeReport) -> Figure {
+    /// The Figure-2-style plots of one table size, with the file-name suffix of each: the
+    /// paper's two methods beside the project's best (`""`), then the learned affordance
+    /// sources (`"_learned"`) where there are any. Each method keeps one colour and dash in both.
+    pub fn figures(&self, size: &SizeReport) -> Vec<(&'static str, Figure)> {
+        let methods = self.config.methods();
+        let is_learned = |m: &Method| matches!(m.affordances, AffordanceSpec::Model { .. });
+        let paper_and_best = |m: &Method| {
+            let paper = m.techniques.is_paper() && m.mode == Mode::Explore && !is_learned(m);
+            paper || (!m.techniques.is_paper() && !is_learned(m))
+        };
+        let mut figures = vec![("", self.figure(size, "", &|i| paper_and_best(&methods[i])))];
+        let learned = self.figure(size, ", learned affordances", &|i| is_learned(&methods[i]));
+        if !learned.curves.is_empty() {
+            figures.push(("_learned", learned));
+        }
+        figures
+    }
+
+    /// The methods of `size` that `keep` picks by column.
+    fn figure(&self, size: &SizeReport, what: &str, keep: &dyn Fn(usize) -> bool) -> Figure {
         let strokes = [Stroke::Solid, Stroke::Dashed, Stroke::Dotted];
         let curves = size
             .methods
             .iter()
             .enumerate()
+            .filter(|&(i, _)| keep(i))
             .filter_map(|(i, m)| Some((i, m.as_ref()?)))
             .map(|(i, m)| {
                 let lower = m
@@ -426,18 +486,13 @@ impl PaperReport {
                     .collect();
                 Curve {
                     band: Some((lower, upper)),
-                    ..Curve::line(
-                        m.method.clone(),
-                        i % 5,
-                        strokes[i % 3],
-                        m.curve_mean.clone(),
-                    )
+                    ..Curve::line(m.method.clone(), i, strokes[i % 3], m.curve_mean.clone())
                 }
             })
             .collect();
         Figure {
             title: format!(
-                "{} table: average collected reward during training",
+                "{} table{what}: average collected reward during training",
                 size.size
             ),
             x_label: "episode".into(),
@@ -503,8 +558,8 @@ impl PaperReport {
         let mut header = vec!["Dimensions".to_string()];
         header.extend(labels);
         let mut t = Table::new(header);
-        for size in &self.sizes {
-            if size.methods.iter().skip(3).all(Option::is_none) {
+        for (index, size) in self.sizes.iter().enumerate() {
+            if c.learned.iter().all(|l| l.models[index].is_none()) {
                 continue;
             }
             let mut row = vec![size.size.clone()];
@@ -534,4 +589,103 @@ pub fn thousands(n: u64) -> String {
         out.push(ch);
     }
     out
+}
+
+impl PaperReport {
+    /// Per size, a few sentences on why each method does what it does, from its figures.
+    fn explanations(&self) -> String {
+        let c = &self.config;
+        let methods = c.methods();
+        fn find<'a>(
+            methods: &[Method],
+            size: &'a SizeReport,
+            pick: &dyn Fn(&Method) -> bool,
+        ) -> Option<&'a MethodReport> {
+            methods
+                .iter()
+                .zip(&size.methods)
+                .find(|(m, _)| pick(m))
+                .and_then(|(_, r)| r.as_ref())
+        }
+        let find = |size, pick: &dyn Fn(&Method) -> bool| find(&methods, size, pick);
+        let oracle = |m: &Method| matches!(m.affordances, AffordanceSpec::Oracle { .. });
+        let mut md = String::from("\n## Why each method does what it does\n\n");
+        md += &format!(
+            "With γ = {gamma} and −0.01 a step, a loop of safe no-op steps is worth −0.01/(1 − γ) = \
+             {loop_value:.2} however long it lasts. A route to the final state is worth more \
+             only once it is known: while random exploration fails on the way (−1 each time), \
+             the values along it stay below the loop's, and classic SARSA settles into the \
+             loop. Untried actions start at 0, above every tried safe action (negative) and \
+             above a known route of more than {break_even} steps. The paper's methods explore \
+             at random; the best method explores by its model of what it has seen.\n\n",
+            gamma = c.sarsa.gamma,
+            loop_value = -0.01 / (1.0 - c.sarsa.gamma),
+            break_even = break_even_steps(c.sarsa.gamma),
+        );
+        for size in &self.sizes {
+            let mut lines = Vec::new();
+            let n = c.seeds;
+            if let Some(classic) = find(size, &|m| m.affordances == AffordanceSpec::None) {
+                lines.push(if classic.seeds_solved == 0 {
+                    format!(
+                        "classic SARSA fails {:.0} of {} training episodes and settles into the \
+                         idle loop (greedy return {}): a route risked at random fails long before \
+                         it is worth more than the loop",
+                        classic.training_failures.mean, c.episodes, classic.evaluation
+                    )
+                } else {
+                    format!(
+                        "classic SARSA solves {} of {n} seeds, failing {:.0} training episodes \
+                         of {}",
+                        classic.seeds_solved, classic.training_failures.mean, c.episodes
+                    )
+                });
+            }
+            let paper = |mode: Mode| {
+                move |m: &Method| oracle(m) && m.mode == mode && m.techniques.is_paper()
+            };
+            if let Some(explore) = find(size, &paper(Mode::Explore)) {
+                lines.push(format!(
+                    "affordances (explore) solve {} of {n} seeds with {:.0} failures: the \
+                     random draws keep to the afforded set, but the greedy branch still takes \
+                     untried actions (value 0) over tried safe ones (negative values), unsafe \
+                     ones included",
+                    explore.seeds_solved, explore.training_failures.mean
+                ));
+            }
+            if let Some(shield) = find(size, &paper(Mode::Shield)) {
+                lines.push(format!(
+                    "the shield cuts failures to {:.0} but solves {} of {n} seeds: with fixed \
+                     noise a wrongly forbidden action stays forbidden for the whole run, and \
+                     where it lies on the way to the goal it cuts the route",
+                    shield.training_failures.mean, shield.seeds_solved
+                ));
+            }
+            let best = |m: &Method| oracle(m) && !m.techniques.is_paper();
+            if let Some(best) = find(size, &best) {
+                let first = best
+                    .median_first_final_episode
+                    .map_or("never".to_string(), |e| format!("by episode {e} (median)"));
+                lines.push(format!(
+                    "{} solves {} of {n} seeds with {:.0} failures: frontier exploration reaches \
+                     the goal {first}, planning on the model makes the route's values exact, and \
+                     the adaptive shield lets experience overrule a wrong label",
+                    best.method, best.seeds_solved, best.training_failures.mean
+                ));
+            }
+            md += &format!("- **{}**: {}.\n", size.size, lines.join("; "));
+        }
+        md
+    }
+}
+
+/// The largest k for which a route to the final state k steps away is worth more than an
+/// untried action's initial 0, with −0.01 a step and +1 at the end.
+fn break_even_steps(gamma: f64) -> u32 {
+    let loop_value = -0.01 / (1.0 - gamma);
+    let route = |k: u32| gamma.powi(k as i32 - 1) * (1.0 - loop_value) + loop_value;
+    (1..10_000)
+        .take_while(|&k| route(k) > 0.0)
+        .last()
+        .unwrap_or(0)
 }
