@@ -117,15 +117,25 @@ pub const PAPER_SCENES: [(&str, &str); 7] = [
     ("3x2", include_str!("../scenes/3x2.toml")),
 ];
 
+/// Shipped sizes beyond the paper's, for runs that go further.
+pub const LARGER_SCENES: [(&str, &str); 2] = [
+    ("3x3", include_str!("../scenes/3x3.toml")),
+    ("4x4", include_str!("../scenes/4x4.toml")),
+];
+
+/// A shipped scene by its size: one of the paper's, or a larger one.
 pub fn paper_scene(size: &str) -> Result<LoadedScene> {
     let (name, text) = PAPER_SCENES
         .iter()
+        .chain(&LARGER_SCENES)
         .find(|(name, _)| *name == size)
         .ok_or_else(|| {
             let names: Vec<_> = PAPER_SCENES.iter().map(|(n, _)| *n).collect();
+            let larger: Vec<_> = LARGER_SCENES.iter().map(|(n, _)| *n).collect();
             anyhow!(
-                "unknown table size `{size}`: the paper's are {}",
-                names.join(", ")
+                "unknown table size `{size}`: the paper's are {}, and {} go beyond them",
+                names.join(", "),
+                larger.join(" and ")
             )
         })?;
     parse(&format!("scenes/{name}.toml (built in)"), text)

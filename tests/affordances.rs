@@ -232,10 +232,22 @@ fn reproduce_compares_learned_models_with_the_oracle() {
         "300",
     ];
     let text = ok(&args);
-    assert!(text.contains("up to 5 methods"), "{text}");
+    // The paper's three, the MLP's two, and the best method on the oracle and on the MLP.
+    assert!(text.contains("up to 7 methods"), "{text}");
     let report = std::fs::read_to_string(Path::new(&out).join("report.md")).unwrap();
     assert!(report.contains("## Learned affordances"), "{report}");
     assert!(report.contains("mlp (explore)") && report.contains("mlp (shield)"));
+    assert!(report.contains("| frontier + sweeping 50 (oracle, adaptive) |"));
+    assert!(report.contains("| frontier + sweeping 50 (mlp, adaptive) |"));
+    assert!(report.contains("## Why each method does what it does"));
+    assert!(report.contains("seeds solved"));
+    // The MLP only on 3x1, so the best method on the MLP only there.
+    let row_2x2 = report.lines().find(|l| l.starts_with("| 2x2 | -")).unwrap();
+    assert_eq!(row_2x2.matches("| – ").count(), 3, "{row_2x2}");
+    for figure in ["figure_3x1.png", "figure_3x1_learned.png", "figure_2x2.png"] {
+        assert!(Path::new(&out).join(figure).is_file(), "{figure}");
+    }
+    assert!(!Path::new(&out).join("figure_2x2_learned.png").exists());
     assert!(Path::new(&out).join("models/3x1-mlp.safetensors").is_file());
     assert!(Path::new(&out).join("models/3x1.csv").is_file());
     // Again with --force: the model is read back, and the report is the same.

@@ -362,7 +362,7 @@ fn reproduce_writes_a_deterministic_report() {
     };
     let text = run(&a);
     assert!(
-        text.contains("12 runs (2 sizes × up to 3 methods × 2 seeds)"),
+        text.contains("16 runs (2 sizes × up to 4 methods × 2 seeds)"),
         "{text}"
     );
     run(&b);
@@ -377,6 +377,7 @@ fn reproduce_writes_a_deterministic_report() {
         "0.57 ± 0.69",
         "figure_2x2.png",
         "affordances (shield)",
+        "frontier + sweeping 50 (oracle, adaptive)",
     ] {
         assert!(md.contains(needle), "{needle}");
     }
@@ -408,11 +409,39 @@ fn reproduce_writes_a_deterministic_report() {
 }
 
 #[test]
+fn reproduce_goes_beyond_the_paper_sizes() {
+    let dir = temp();
+    let out = path(dir.path(), "large");
+    let text = ok(&[
+        "reproduce",
+        "--out",
+        &out,
+        "--sizes",
+        "3x3,4x4",
+        "--seeds",
+        "1",
+        "--episodes",
+        "30",
+        "--learned",
+        "none",
+    ]);
+    assert!(text.contains("| 4x4 |"), "{text}");
+    let md = std::fs::read_to_string(Path::new(&out).join("report.md")).unwrap();
+    assert!(md.contains("| 3x3 | 6,291,456 |"), "{md}");
+}
+
+#[test]
 fn bench_reports_steps_per_second() {
     let json: serde_json::Value =
         serde_json::from_str(&ok(&["bench", "--json", "--seconds", "0.05"])).unwrap();
     let cases = json["cases"].as_array().unwrap();
-    assert_eq!(cases.len(), 2);
+    // The paper's three methods and the best on 3x1 and 6x1, then each technique on 6x1.
+    assert_eq!(cases.len(), 11);
+    assert!(
+        cases
+            .iter()
+            .any(|c| c["method"] == "frontier + sweeping 50 (oracle, adaptive)")
+    );
     for case in cases {
         assert!(case["steps_per_second"].as_f64().unwrap() > 0.0);
         assert!(case["steps"].as_u64().unwrap() > 0);

@@ -5,7 +5,9 @@ use std::time::Instant;
 use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
-use tabletop_learn::{DEFAULT_DENSE_BUDGET, Method, Mode, RunSpec, SarsaConfig};
+use tabletop_learn::{
+    DEFAULT_DENSE_BUDGET, Exploration, Method, Mode, RunSpec, SarsaConfig, Techniques,
+};
 
 use crate::scene_file::paper_scene;
 
@@ -52,6 +54,40 @@ struct BenchReport {
     cases: Vec<Case>,
 }
 
+/// The methods of `tabletop reproduce` with the oracle on 3x1 and 6x1, then each technique on
+/// its own on 6x1.
+fn sarsa_methods() -> Vec<(&'static str, Method)> {
+    let oracle = Method::oracle(0.9, Mode::Explore);
+    let with = |mode, techniques| Method {
+        affordances: oracle.affordances.clone(),
+        mode,
+        techniques,
+    };
+    let mut cases = Vec::new();
+    for size in ["3x1", "6x1"] {
+        cases.extend([
+            (size, Method::classic()),
+            (size, oracle.clone()),
+            (size, Method::oracle(0.9, Mode::Shield)),
+            (size, Method::frontier(oracle.affordances.clone())),
+        ]);
+    }
+    let one = |f: fn(&mut Techniques)| {
+        let mut t = Techniques::default();
+        f(&mut t);
+        t
+    };
+    cases.extend([
+        ("6x1", with(Mode::Explore, one(|t| t.lambda = 0.9))),
+        ("6x1", with(Mode::Shield, one(|t| t.planning = 50))),
+        (
+            "6x1",
+            with(Mode::Shield, one(|t| t.exploration = Exploration::Frontier)),
+        ),
+    ]);
+    cases
+}
+
 /// Whole paper runs (1000 episodes × 100 steps, fresh Q-table, oracle affordances, Algorithm 2)
 /// back to back until `seconds` pass: the step count covers rules, affordance queries, action
 /// selection and updates. Each run is timed on its own; the rate reported is the median over
@@ -87,7 +123,11 @@ fn sarsa_case_with(size: &str, method: Method, seconds: f64) -> Result<Case> {
     rates.sort_by(f64::total_cmp);
     Ok(Case {
         scene: size.into(),
-        method: format!("{} ({})", method.label(), method.affordances.label()),
+        method: if method.techniques.is_paper() {
+            format!("{} ({})", method.label(), method.affordances.label())
+        } else {
+            method.label()
+        },
         runs: rates.len() as u32,
         episodes,
         steps,
@@ -105,9 +145,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
         "affordances" => return affordances(&args),
         _ => {}
     }
-    let cases = ["3x1", "6x1"]
+    let cases = sarsa_methods()
         .into_iter()
-        .map(|size| sarsa_case(size, args.seconds))
+        .map(|(size, method)| sarsa_case_with(size, method, args.seconds))
         .collect::<Result<Vec<_>>>()?;
     let report = BenchReport {
         benchmark: args.what,

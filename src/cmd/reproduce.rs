@@ -62,7 +62,7 @@ pub struct ReproduceArgs {
     /// models, in --out/models and reused when it matches).
     #[arg(long, value_delimiter = ',', default_value = "mlp,transformer")]
     learned: Vec<String>,
-    /// Table sizes that get a learned MLP, among --sizes [default: every size].
+    /// Table sizes that get a learned MLP, among --sizes [default: every paper size].
     #[arg(long, value_delimiter = ',')]
     learned_sizes: Option<Vec<String>>,
     /// Table sizes that get a learned transformer, among --sizes (it takes minutes per table).
@@ -227,7 +227,10 @@ fn learn_models(
                 let size = &config.scenes[i].0;
                 match kind {
                     ModelKind::Transformer => args.transformer_sizes.contains(size),
-                    _ => args.learned_sizes.as_ref().is_none_or(|s| s.contains(size)),
+                    _ => match &args.learned_sizes {
+                        Some(sizes) => sizes.contains(size),
+                        None => PAPER_SCENES.iter().any(|(name, _)| name == size),
+                    },
                 }
             })
             .collect()
