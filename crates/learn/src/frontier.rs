@@ -47,6 +47,7 @@ impl Frontier {
     /// The explorer's action in `state`, or `None` when no untried action is in reach (then the
     /// caller's own selection applies). `afforded` gives each state's afforded actions;
     /// `forbidden_too` lets it try the others when no afforded one is left in reach.
+    #[allow(clippy::too_many_arguments)]
     pub fn next<A: Allowed + ?Sized, R: Rng + ?Sized>(
         &mut self,
         model: &Model,
@@ -172,20 +173,10 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_pcg::Pcg64Mcg;
-    use tabletop_grid::{Effect, Info, StateCode, Status, Step};
+    use tabletop_grid::{StateCode, Status};
 
-    fn moved(to: u64) -> Step {
-        Step {
-            observation: StateCode(to),
-            reward: -0.01,
-            terminated: false,
-            truncated: false,
-            info: Info {
-                effect: Effect::Moved,
-                status: Status::Running,
-                truncation: None,
-            },
-        }
+    fn moved(to: u64) -> tabletop_grid::Step {
+        crate::model::test_step(to, -0.01, Status::Running)
     }
 
     /// A line 0 → 1 → 2 by GoRight, each state's other actions tried (no-ops), except at 2:

@@ -274,23 +274,29 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// A step to `to` with `reward` and `status`, as the unit tests of the model's users write them.
+#[cfg(test)]
+pub(crate) fn test_step(to: u64, reward: f32, status: Status) -> Step {
+    use tabletop_grid::{Effect, Info};
+    Step {
+        observation: StateCode(to),
+        reward,
+        terminated: status != Status::Running,
+        truncated: false,
+        info: Info {
+            effect: Effect::NoOp,
+            status,
+            truncation: None,
+        },
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tabletop_grid::{Effect, Info};
 
     fn step(to: u64, reward: f32, status: Status) -> Step {
-        Step {
-            observation: StateCode(to),
-            reward,
-            terminated: status != Status::Running,
-            truncated: false,
-            info: Info {
-                effect: Effect::NoOp,
-                status,
-                truncation: None,
-            },
-        }
+        test_step(to, reward, status)
     }
 
     #[test]

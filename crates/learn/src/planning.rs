@@ -189,26 +189,12 @@ fn target<P: Allowed + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tabletop_grid::{Effect, Grid, Info, StateCode, Status, Step};
+    use crate::model::test_step as step;
+    use tabletop_grid::{Grid, StateCode, Status};
 
     fn all(_: &Model, _: StateIndex) -> ActionMask {
         ActionMask::first(5)
     }
-
-    fn step(to: u64, reward: f32, status: Status) -> Step {
-        Step {
-            observation: StateCode(to),
-            reward,
-            terminated: status != Status::Running,
-            truncated: false,
-            info: Info {
-                effect: Effect::NoOp,
-                status,
-                truncation: None,
-            },
-        }
-    }
-
     /// Two states: from s0, GoRight reaches s1 (−0.01); from s1, Clean reaches the goal (+1).
     /// With α = 0.5, γ = 0.9, by hand:
     /// backup 1, Q(s1, Clean) = 0 + 0.5 (1 − 0) = 0.5; it queues Q(s0, GoRight) with priority
