@@ -54,6 +54,8 @@ pub struct Model {
     states: Vec<Known>,
     /// A step has reached a final state.
     goal_found: bool,
+    /// Tried pairs, counted as they are added.
+    pairs: usize,
 }
 
 impl Model {
@@ -72,7 +74,7 @@ impl Model {
 
     /// Tried (state, action) pairs.
     pub fn pairs(&self) -> usize {
-        self.states.iter().map(|k| k.tried.len()).sum()
+        self.pairs
     }
 
     /// Some step has reached a final state.
@@ -130,6 +132,7 @@ impl Model {
             return false;
         }
         let i = action.index();
+        self.pairs += 1;
         let known = &mut self.states[from as usize];
         known.tried.insert(action);
         known.next[i] = to;
@@ -216,6 +219,7 @@ impl Model {
             if model.see(code, depth) != i {
                 return Err(format!("state {code} appears twice"));
             }
+            model.pairs += tried.len();
             let known = &mut model.states[i as usize];
             known.tried = tried;
             known.failed = failed;
