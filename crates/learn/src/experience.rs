@@ -254,8 +254,12 @@ impl Experience {
         affordances: &mut A,
         rng: &mut Pcg64Mcg,
     ) -> Choice {
-        if self.techniques.exploration == Exploration::Frontier && !self.model.goal_found() {
-            let here = self.model.find(s).expect("the current state is known");
+        // A state the model does not know (after a step the backend cut short, which it does not
+        // record) has no frontier to explore from: the ε-greedy choice applies.
+        let here = self.model.find(s);
+        if let Some(here) = here.filter(|_| {
+            self.techniques.exploration == Exploration::Frontier && !self.model.goal_found()
+        }) {
             let steps_left = self.max_steps.saturating_sub(steps);
             let model = &self.model;
             let mut afforded = |m: &Model, i: StateIndex| {

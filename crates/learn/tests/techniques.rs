@@ -282,3 +282,55 @@ fn a_planning_agent_deploys_the_values_of_its_model_by_hand() {
     assert_eq!(q.get(s0, Action::GoLeft), -1.0);
     assert_eq!(q.get(s1, Action::GoRight), -1.0);
 }
+
+/// A grid whose backend gives up on every fifth step of an episode, reporting a state nobody
+/// has seen, as a physics primitive that times out may.
+struct Flaky {
+    inner: GridEnv,
+    steps: u32,
+}
+
+impl Env for Flaky {
+    fn grid(&self) -> &tabletop_grid::Grid {
+        self.inner.grid()
+    }
+    fn reset(&mut self, seed: u64) -> StateCode {
+        self.steps = 0;
+        self.inner.reset(seed)
+    }
+    fn step(&mut self, action: Action) -> tabletop_grid::Step {
+        self.steps += 1;
+        let mut step = self.inner.step(action);
+        if self.steps == 5 && !step.terminated {
+            step.truncated = true;
+            step.observation = StateCode(7);
+            step.info.truncation = Some(tabletop_grid::Truncation::Backend("timed out".into()));
+        }
+        step
+    }
+    fn action_mask(&self) -> ActionMask {
+        self.inner.action_mask()
+    }
+}
+
+#[test]
+fn a_step_the_backend_cut_short_teaches_the_model_nothing() {
+    let scene = Scene::paper(3, 1).unwrap();
+    let run = spec(scene, Method::frontier(oracle(OracleNoise::Fixed)), 50, 3);
+    let mut env = Flaky {
+        inner: GridEnv::new(scene, 100),
+        steps: 0,
+    };
+    let mut source = run.method.affordances.build_for_run(scene.grid, 3);
+    let mut learner = run.learner(&env);
+    for _ in 0..50 {
+        let record = learner.run_episode(&mut env, &mut source, &mut NoObserver);
+        assert!(record.steps <= 5);
+    }
+    let model = &learner.experience().unwrap().model;
+    assert!(model.pairs() > 10);
+    assert!(
+        model.get(StateCode(7)).is_none(),
+        "the made-up state was recorded"
+    );
+}
