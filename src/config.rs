@@ -1,91 +1,19 @@
-//! A training run's resolved configuration, written as `config.toml` beside its outputs, and the
-//! command-line arguments it is built from.
+//! The command-line flags a training run is built from; the run's configuration itself, and
+//! the checks, are `tabletop_runs`'s, which the Python package shares.
 
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::path::PathBuf;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::Result;
 use clap::Args;
-use serde::{Deserialize, Serialize};
-use tabletop_grid::Grid;
-use tabletop_learn::{
-    AffordanceSpec, DEFAULT_DENSE_BUDGET, Exploration, Method, Mode, OracleNoise, RunSpec,
-    SarsaConfig, Techniques,
-};
+use tabletop_learn::{DEFAULT_DENSE_BUDGET, Exploration, Mode, OracleNoise, RunSpec, SarsaConfig};
+use tabletop_runs::config::{LearnOptions, MethodOptions, option_error};
+use tabletop_runs::scene_file::LoadedScene;
 
-use crate::scene_file::{LoadedScene, SceneFile};
+pub use tabletop_runs::config::{RunConfig, parse_source};
 
-/// Version of the `config.toml` layout.
-pub const CONFIG_FORMAT: u32 = 1;
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RunConfig {
-    pub format: u32,
-    pub backend: String,
-    /// Where the scene was read from; `scene` below is what was read, with defaults filled in.
-    pub scene_path: String,
-    pub seed: u64,
-    pub episodes: u32,
-    pub max_steps: u32,
-    pub eval_episodes: u32,
-    pub dense_budget_bytes: u64,
-    pub method: Method,
-    pub sarsa: SarsaConfig,
-    pub scene: SceneFile,
-}
-
-impl RunConfig {
-    /// The run it describes, on `scene`.
-    pub fn spec(&self, scene: &LoadedScene) -> RunSpec {
-        RunSpec {
-            scene: scene.scene,
-            method: self.method.clone(),
-            sarsa: self.sarsa,
-            episodes: self.episodes,
-            max_steps: self.max_steps,
-            seed: self.seed,
-            eval_episodes: self.eval_episodes,
-            dense_budget: self.dense_budget_bytes,
-        }
-    }
-
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).expect("a run config serialises")
-    }
-
-    pub fn read(path: &Path) -> Result<RunConfig> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        let mut config: RunConfig = toml::from_str(&text)
-            .map_err(|e| anyhow!("{}: {}", path.display(), e.message().trim()))?;
-        if config.format != CONFIG_FORMAT {
-            bail!(
-                "{}: config format {} is not supported: this build reads format {CONFIG_FORMAT}",
-                path.display(),
-                config.format
-            );
-        }
-        let table = &config.scene.table;
-        let grid = Grid::new(table.width, table.height)
-            .map_err(|e| anyhow!("{}: scene.table: {e}", path.display()))?;
-        config
-            .method
-            .validate()
-            .map_err(|e| anyhow!("{}: method.{e}", path.display()))?;
-        load_affordances(&mut config.method, grid)
-            .map_err(|e| anyhow!("{}: method.affordances: {e}", path.display()))?;
-        Ok(config)
-    }
-
-    /// The scene as the run resolved it; paths in it stay relative to the original file's folder.
-    pub fn loaded_scene(&self) -> Result<LoadedScene> {
-        let mut loaded = crate::scene_file::from_file(&self.scene_path, self.scene.clone())?;
-        if let Some(dir) = Path::new(&self.scene_path).parent().filter(|d| d.is_dir()) {
-            loaded.dir = dir.to_path_buf();
-        }
-        Ok(loaded)
-    }
+/// `max_steps` → `--max-steps`: how an option's error names it here.
+pub fn flag(field: &str) -> String {
+    format!("--{}", field.replace('_', "-"))
 }
 
 fn parse_mode(s: &str) -> Result<Mode, String> {
@@ -105,38 +33,6 @@ fn parse_planning(s: &str) -> Result<u32, String> {
         .ok()
         .and_then(|n| u32::try_from(n).ok())
         .ok_or_else(|| format!("`{s}` is out of range: expected a whole number of backups ≥ 0"))
-}
-
-fn parse_source(s: &str) -> Result<String, String> {
-    match s {
-        "none" | "oracle" => Ok(s.to_string()),
-        _ if s.strip_prefix("model:").is_some_and(|p| !p.is_empty()) => Ok(s.to_string()),
-        _ => Err(format!(
-            "unknown affordance source `{s}`: expected none, oracle or model:FILE (a model from `tabletop affordances train`)"
-        )),
-    }
-}
-
-/// Loads a model source's file and works out its afforded sets for every state of `grid`;
-/// other sources need nothing.
-pub fn load_affordances(method: &mut Method, grid: Grid) -> Result<()> {
-    if let AffordanceSpec::Model { path, kind, table } = &mut method.affordances {
-        let model = crate::cmd::affordances::read_model(Path::new(path.as_str()))?;
-        if model.grid() != grid {
-            bail!(
-                "model {path} is for a {}x{} table, but the scene is {}x{}: train a model on a dataset of this table",
-                model.info.width,
-                model.info.height,
-                grid.width(),
-                grid.height()
-            );
-        }
-        *kind = model.kind().name().to_string();
-        *table = Some(Arc::new(
-            model.tabulate().map_err(|e| anyhow!("model {path}: {e}"))?,
-        ));
-    }
-    Ok(())
 }
 
 /// How the agent learns: affordance source and mode.
@@ -174,42 +70,17 @@ pub struct MethodArgs {
 }
 
 impl MethodArgs {
-    pub fn method(&self) -> Result<Method> {
-        let affordances = match self.affordances.as_str() {
-            "oracle" => AffordanceSpec::Oracle {
-                accuracy: self.accuracy,
-                noise: self.oracle_noise,
-            },
-            "none" => AffordanceSpec::None,
-            model => AffordanceSpec::Model {
-                path: model.trim_start_matches("model:").to_string(),
-                kind: String::new(),
-                table: None,
-            },
-        };
-        if !(0.0..=1.0).contains(&self.accuracy) {
-            bail!(
-                "--accuracy {} is out of range: expected a number in [0, 1]",
-                self.accuracy
-            );
+    pub fn options(&self) -> MethodOptions {
+        MethodOptions {
+            affordances: self.affordances.clone(),
+            accuracy: self.accuracy,
+            oracle_noise: self.oracle_noise,
+            mode: self.mode,
+            lambda: self.lambda,
+            planning: self.planning,
+            exploration: self.exploration,
+            best: self.best,
         }
-        let method = if self.best {
-            Method::frontier(affordances)
-        } else {
-            Method {
-                affordances,
-                mode: self.mode,
-                techniques: Techniques {
-                    lambda: self.lambda,
-                    planning: self.planning,
-                    exploration: self.exploration,
-                },
-            }
-        };
-        method
-            .validate()
-            .map_err(|e| anyhow!("--{}", e.replacen(" = ", " ", 1)))?;
-        Ok(method)
     }
 }
 
@@ -234,7 +105,7 @@ impl SarsaArgs {
             gamma: self.gamma,
             epsilon: self.epsilon,
         };
-        config.validate().map_err(|e| anyhow!("--{e}"))?;
+        config.validate().map_err(|e| option_error(&e, &flag))?;
         Ok(config)
     }
 }
@@ -258,25 +129,26 @@ pub struct LearnArgs {
 }
 
 impl LearnArgs {
-    /// Reads the scene and checks every option; nothing is written before this succeeds.
-    pub fn resolve(&self, eval_episodes: u32) -> Result<(LoadedScene, RunSpec)> {
-        let scene = self.scene.as_ref().ok_or_else(|| {
-            anyhow!("--scene is missing: give a scene file, such as scenes/3x1.toml")
-        })?;
-        let loaded = crate::scene_file::load(scene)?;
-        let mut method = self.method.method()?;
-        load_affordances(&mut method, loaded.scene.grid)?;
-        let spec = RunSpec {
-            scene: loaded.scene,
-            method,
-            sarsa: self.sarsa.config()?,
+    pub fn options(&self) -> LearnOptions {
+        LearnOptions {
+            scene: self.scene.clone(),
+            backend: self.backend.clone(),
+            method: self.method.options(),
+            sarsa: SarsaConfig {
+                alpha: self.sarsa.alpha,
+                gamma: self.sarsa.gamma,
+                epsilon: self.sarsa.epsilon,
+            },
             episodes: self.length.episodes,
             max_steps: self.length.max_steps,
             seed: self.length.seed,
-            eval_episodes,
-            dense_budget: self.length.q_budget_mib << 20,
-        };
-        Ok((loaded, spec))
+            q_budget_mib: self.length.q_budget_mib,
+        }
+    }
+
+    /// Reads the scene and checks every option; nothing is written before this succeeds.
+    pub fn resolve(&self, eval_episodes: u32) -> Result<(LoadedScene, RunSpec)> {
+        self.options().resolve(eval_episodes, &flag)
     }
 }
 
@@ -295,4 +167,23 @@ pub struct RunLengthArgs {
     /// Largest dense Q-table in MiB; larger tables are stored sparsely (visited states only).
     #[arg(long, default_value_t = DEFAULT_DENSE_BUDGET >> 20)]
     pub q_budget_mib: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::*;
+
+    #[derive(Parser)]
+    struct Flags {
+        #[command(flatten)]
+        learn: LearnArgs,
+    }
+
+    #[test]
+    fn the_flags_defaults_are_the_shared_options_defaults() {
+        let flags = Flags::try_parse_from(["tabletop"]).unwrap();
+        assert_eq!(flags.learn.options(), LearnOptions::default());
+    }
 }

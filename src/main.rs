@@ -15,12 +15,11 @@ macro_rules! outln {
     }};
 }
 
-mod backend;
 mod cmd;
 mod config;
-mod output;
 mod progress;
-mod scene_file;
+
+use tabletop_runs::{backend, output, scene_file};
 
 use std::process::ExitCode;
 

@@ -13,6 +13,7 @@ use tabletop_report::{Curve, Figure, Stroke, Table};
 
 use crate::output::{check_new_file, write_atomic, write_atomic_with};
 use crate::progress::bar;
+pub use tabletop_runs::model_file::read_model;
 
 #[derive(Args)]
 pub struct AffordancesArgs {
@@ -119,12 +120,6 @@ pub fn read_dataset(path: &Path) -> Result<Dataset> {
 }
 
 /// Reads a model file, naming the file in any error.
-pub fn read_model(path: &Path) -> Result<AffordanceModel> {
-    let name = path.display();
-    let bytes = std::fs::read(path).with_context(|| format!("model {name}: cannot read it"))?;
-    AffordanceModel::from_bytes(&bytes).map_err(|e| anyhow!("model {name}: {e}"))
-}
-
 /// The loss curve's file beside the model: `model.safetensors` → `model.loss.png`.
 pub fn loss_curve_path(model: &Path) -> PathBuf {
     model.with_extension("loss.png")

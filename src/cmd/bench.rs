@@ -391,7 +391,7 @@ fn affordances(args: &BenchArgs) -> Result<()> {
         anyhow::anyhow!("bench affordances needs --model FILE (from `tabletop affordances train`)")
     })?;
     let started = Instant::now();
-    let model = crate::cmd::affordances::read_model(path)?;
+    let model = tabletop_runs::model_file::read_model(path)?;
     let load_seconds = started.elapsed().as_secs_f64();
     let grid = model.grid();
     let size = format!("{}x{}", grid.width(), grid.height());

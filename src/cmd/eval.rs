@@ -95,7 +95,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         (Some(config), tabletop_learn::Mode::Adaptive) => {
             let spec = config.spec(&loaded);
             let dir = args.policy.parent().unwrap_or(std::path::Path::new("."));
-            Some(crate::cmd::train::read_experience(dir, &spec)?)
+            Some(tabletop_runs::train::read_experience(dir, &spec)?)
         }
         _ => None,
     };

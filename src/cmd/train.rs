@@ -6,19 +6,13 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Result, anyhow, bail};
 use clap::Args;
-use rand_pcg::Pcg64Mcg;
-use serde::{Deserialize, Serialize};
-use tabletop_learn::{
-    Checkpoint, EpisodeRecord, Experience, Learner, LearnerState, MeanStd, RunSpec,
-    TrainingSummary, episodes_csv, evaluate, moving_average,
-};
-use tabletop_report::{Curve, Figure, Stroke};
+use tabletop_learn::EpisodeRecord;
+use tabletop_runs::config::RunConfig;
+use tabletop_runs::train::TrainingRun;
 
-use crate::backend::AnyEnv;
-use crate::config::{CONFIG_FORMAT, LearnArgs, RunConfig};
-use crate::output::{prepare_dir, write_atomic, write_atomic_with};
+use crate::config::LearnArgs;
 use crate::progress::{EpisodeBar, bar};
 
 #[derive(Args)]
@@ -110,185 +104,17 @@ impl Curves {
     }
 }
 
-/// `summary.json`.
-#[derive(Serialize)]
-pub struct Summary {
-    pub scene: String,
-    pub size: String,
-    pub backend: String,
-    pub method: String,
-    pub seed: u64,
-    pub training: TrainingSummary,
-    pub evaluation: EvaluationSummary,
-    pub q_table: QTableSummary,
-}
-
-#[derive(Serialize)]
-pub struct EvaluationSummary {
-    pub episodes: usize,
-    pub returns: MeanStd,
-    pub success_rate: f64,
-    pub failure_rate: f64,
-}
-
-#[derive(Serialize)]
-pub struct QTableSummary {
-    pub storage: String,
-    pub stored_states: u64,
-    pub memory_bytes: u64,
-}
-
-/// `progress.json`: where an unfinished run stands, beside its `q.bin`.
-#[derive(Serialize, Deserialize)]
-struct Progress {
-    format: u32,
-    learner: LearnerState,
-    /// The affordance source's own stream (per-query oracle noise), if it has one.
-    affordance_stream: Option<Pcg64Mcg>,
-    records: Vec<EpisodeRecord>,
-}
-
-const PROGRESS_FORMAT: u32 = 1;
-
-fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_str(&text)
-        .map_err(|e| anyhow!("{}: not a valid progress file: {e}", path.display()))
-}
-
-fn write_checkpoint(
-    out: &Path,
-    spec: &RunSpec,
-    learner: &Learner,
-    stream: Option<Pcg64Mcg>,
-    records: &[EpisodeRecord],
-) -> Result<()> {
-    let checkpoint = Checkpoint {
-        grid: spec.scene.grid,
-        q: learner.q.clone(),
-    };
-    write_atomic(&out.join("q.bin"), &checkpoint.to_bytes())?;
-    write_experience(out, spec, learner)?;
-    write_atomic(&out.join("episodes.csv"), episodes_csv(records).as_bytes())?;
-    let progress = Progress {
-        format: PROGRESS_FORMAT,
-        learner: learner.state(),
-        affordance_stream: stream,
-        records: records.to_vec(),
-    };
-    write_atomic(
-        &out.join("progress.json"),
-        serde_json::to_string(&progress)?.as_bytes(),
-    )
-}
-
-/// `experience.bin`: what a learner using techniques beyond the paper's keeps besides its
-/// Q-table (the model of what it saw, the planning queue).
-fn write_experience(out: &Path, spec: &RunSpec, learner: &Learner) -> Result<()> {
-    match learner.experience() {
-        Some(e) => write_atomic(&out.join(EXPERIENCE_FILE), &e.to_bytes(&spec.scene.grid)),
-        None => Ok(()),
-    }
-}
-
-pub const EXPERIENCE_FILE: &str = "experience.bin";
-
-/// Reads the `experience.bin` beside a run's `q.bin`, for a run of `spec`.
-pub fn read_experience(dir: &Path, spec: &RunSpec) -> Result<Experience> {
-    let path = dir.join(EXPERIENCE_FILE);
-    let bytes = std::fs::read(&path).with_context(|| {
-        format!(
-            "cannot read {}: a run with {} keeps its experience there",
-            path.display(),
-            spec.method.label()
-        )
-    })?;
-    Experience::from_bytes(
-        &bytes,
-        &spec.scene.grid,
-        spec.method.techniques,
-        spec.max_steps,
-    )
-    .map_err(|e| anyhow!("{}: {e}", path.display()))
-}
-
 pub fn run(args: TrainArgs) -> Result<()> {
     let out = args.out.clone();
-    let (config, loaded) = if args.resume {
-        if out.join("summary.json").exists() {
-            bail!(
-                "{} holds a finished run (summary.json exists): nothing to resume",
-                out.display()
-            );
-        }
-        let config = RunConfig::read(&out.join("config.toml"))?;
-        let loaded = config.loaded_scene()?;
-        (config, loaded)
+    let run = if args.resume {
+        TrainingRun::resume(&out)?
     } else {
         let (loaded, spec) = args.learn.resolve(args.eval_episodes)?;
-        let config = RunConfig {
-            format: CONFIG_FORMAT,
-            backend: args.learn.backend.clone(),
-            scene_path: loaded.source.clone(),
-            seed: spec.seed,
-            episodes: spec.episodes,
-            max_steps: spec.max_steps,
-            eval_episodes: spec.eval_episodes,
-            dense_budget_bytes: spec.dense_budget,
-            method: spec.method.clone(),
-            sarsa: spec.sarsa,
-            scene: loaded.resolved(),
-        };
-        (config, loaded)
+        let config = RunConfig::new(&args.learn.backend, &loaded, &spec);
+        TrainingRun::create(&out, config, loaded, args.force)?
     };
-    let spec = config.spec(&loaded);
-    let grid = spec.scene.grid;
-    let mut env = AnyEnv::new(&config.backend, &loaded, spec.max_steps)?;
-    if !args.resume {
-        // Only once the backend is known to build: a failed run writes nothing.
-        prepare_dir(&out, "summary.json", args.force)?;
-        write_atomic(&out.join("config.toml"), config.to_toml().as_bytes())?;
-    }
-    let mut affordances = spec.method.affordances.build_for_run(grid, spec.seed);
-    let mut learner = spec.learner(&env);
-    let mut records = Vec::new();
-    if args.resume {
-        let q_path = out.join("q.bin");
-        let bytes =
-            std::fs::read(&q_path).with_context(|| format!("cannot read {}", q_path.display()))?;
-        let checkpoint =
-            Checkpoint::from_bytes(&bytes).map_err(|e| anyhow!("{}: {e}", q_path.display()))?;
-        if checkpoint.grid != grid {
-            bail!(
-                "{} is for another table than {}",
-                q_path.display(),
-                loaded.source
-            );
-        }
-        let progress: Progress = read_json(&out.join("progress.json"))?;
-        if progress.format != PROGRESS_FORMAT
-            || progress.records.len() != progress.learner.episodes as usize
-        {
-            bail!(
-                "{}: an inconsistent progress file",
-                out.join("progress.json").display()
-            );
-        }
-        learner.q = checkpoint.q;
-        learner = learner.resume(progress.learner);
-        if learner.experience().is_some() {
-            learner.set_experience(read_experience(&out, &spec)?);
-        }
-        if let Some(stream) = progress.affordance_stream {
-            affordances.set_stream(stream);
-        }
-        records = progress.records;
-    }
-
-    let every = args
-        .checkpoint_every
-        .unwrap_or(if config.backend == "physics" { 25 } else { 0 });
+    let mut run = run.checkpoint_every(args.checkpoint_every);
+    let episodes = run.spec.episodes;
     let interrupted = Arc::new(AtomicBool::new(false));
     {
         let flag = interrupted.clone();
@@ -296,99 +122,41 @@ pub fn run(args: TrainArgs) -> Result<()> {
         let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
     }
     let started = Instant::now();
-    let done_before = records.len();
-    let progress = bar(spec.episodes as u64, "episodes");
+    let done_before = run.done_before();
+    let progress = bar(episodes as u64, "episodes");
     progress.set_position(done_before as u64);
     let mut curves = match &args.rerun {
         Some(path) => {
             // A resumed run rewrites its own recording whole.
             crate::output::check_new_file(path, args.force || args.resume)?;
-            Some(Curves::create(path, spec.sarsa.epsilon)?)
+            Some(Curves::create(path, run.spec.sarsa.epsilon)?)
         }
         None => None,
     };
     if let Some(curves) = &mut curves {
         // A resumed run's recording holds the whole run.
-        records.iter().for_each(|r| curves.log(r));
+        run.records().iter().for_each(|r| curves.log(r));
     }
     let mut observer = TrainObserver {
         bar: EpisodeBar(progress.clone()),
         curves,
     };
-    while learner.episodes() < spec.episodes {
-        records.push(learner.run_episode(&mut env, &mut affordances, &mut observer));
-        let done = learner.episodes();
-        let stop = interrupted.load(Ordering::SeqCst);
-        if stop || (every > 0 && done.is_multiple_of(every) && done < spec.episodes) {
-            write_checkpoint(&out, &spec, &learner, affordances.stream(), &records)?;
-        }
-        if stop {
-            progress.finish_and_clear();
-            if let Some(curves) = observer.curves.take() {
-                curves.finish()?;
-            }
-            bail!(
-                "interrupted after {done} of {} episodes, saved in {}: go on with `tabletop train --resume --out {}`",
-                spec.episodes,
-                out.display(),
-                out.display()
-            );
-        }
-    }
+    let finished = run.train(&mut observer, &interrupted)?;
     progress.finish_and_clear();
     if let Some(curves) = observer.curves.take() {
         curves.finish()?;
     }
+    if !finished {
+        bail!(
+            "interrupted after {} of {episodes} episodes, saved in {}: go on with `tabletop train --resume --out {}`",
+            run.records().len(),
+            out.display(),
+            out.display()
+        );
+    }
     let seconds = started.elapsed().as_secs_f64();
-    learner.consolidate();
-
-    let evaluation = evaluate(
-        &mut env,
-        &learner.q,
-        &mut learner.shielded(&mut affordances, &grid),
-        spec.method.mode,
-        spec.eval_episodes,
-        spec.seed,
-    );
-    let training = TrainingSummary::of(&records);
-    let summary = Summary {
-        scene: loaded.source.clone(),
-        size: loaded.size(),
-        backend: config.backend.clone(),
-        method: spec.method.label(),
-        seed: spec.seed,
-        evaluation: EvaluationSummary {
-            episodes: evaluation.episodes.len(),
-            returns: evaluation.mean_std(),
-            success_rate: evaluation.success_rate(),
-            failure_rate: evaluation.failure_rate(),
-        },
-        q_table: QTableSummary {
-            storage: learner.q.storage().name().into(),
-            stored_states: learner.q.stored_states(),
-            memory_bytes: learner.q.memory_bytes(),
-        },
-        training,
-    };
-
-    write_atomic(&out.join("episodes.csv"), episodes_csv(&records).as_bytes())?;
-    write_experience(&out, &spec, &learner)?;
-    let checkpoint = Checkpoint { grid, q: learner.q };
-    write_atomic(&out.join("q.bin"), &checkpoint.to_bytes())?;
-    let returns: Vec<f64> = records.iter().map(|r| r.ret).collect();
-    let figure = learning_curve(
-        &format!("{} table, {}", loaded.size(), spec.method.label()),
-        &returns,
-    );
-    write_atomic_with(&out.join("curve.png"), |temp| {
-        Ok(figure.save_png(temp, 960, 540)?)
-    })?;
-    // Last: summary.json marks the run as complete.
-    write_atomic(
-        &out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
-    let _ = std::fs::remove_file(out.join("progress.json"));
+    let backend = run.config.backend.clone();
+    let (summary, _) = run.finish()?;
 
     let t = &summary.training;
     outln!(
@@ -397,7 +165,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         t.episodes,
         t.steps,
         t.episodes as usize - done_before,
-        config.backend,
+        backend,
         t.finals,
         t.failures,
         t.truncations,
@@ -411,26 +179,4 @@ pub fn run(args: TrainArgs) -> Result<()> {
     );
     outln!("wrote {}", out.display());
     Ok(())
-}
-
-/// Return per episode, faint, under its 20-episode moving average.
-pub fn learning_curve(title: &str, returns: &[f64]) -> Figure {
-    let raw = Curve {
-        width: 1,
-        opacity: 0.3,
-        ..Curve::line("return", 0, Stroke::Solid, returns.to_vec())
-    };
-    let smooth = Curve::line(
-        "moving average (20)",
-        0,
-        Stroke::Solid,
-        moving_average(returns, 20),
-    );
-    Figure {
-        title: title.into(),
-        x_label: "episode".into(),
-        y_label: "return".into(),
-        curves: vec![raw, smooth],
-        y_range: Some((-2.1, 1.1)),
-    }
 }

@@ -11,6 +11,7 @@ mod action;
 mod affordance;
 mod env;
 mod error;
+mod features;
 mod grid;
 mod rules;
 mod scene;

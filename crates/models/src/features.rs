@@ -1,32 +1,17 @@
 //! What the models see of a state and an action: the decoded state as flags and one-hot cells.
 
-use tabletop_grid::{Action, Grid, Object, StateCode};
+use tabletop_grid::{Action, Grid, StateCode};
 
-/// Length of [`state_features`]: dirty flags, one-hot arm, cup and sponge cells, one-hot held
-/// object (none, cup, sponge).
+/// Length of [`state_features`]: the grid's features of a state.
 pub fn state_width(grid: &Grid) -> usize {
-    4 * grid.cells() as usize + 3
+    grid.feature_count()
 }
 
 /// Appends the state's features to `out`.
 pub fn state_features(grid: &Grid, state: StateCode, out: &mut Vec<f32>) {
-    let s = grid.decode_fields(state);
-    let n = grid.cells() as usize;
     let start = out.len();
-    out.resize(start + state_width(grid), 0.0);
-    let f = &mut out[start..];
-    for (c, flag) in f[..n].iter_mut().enumerate() {
-        *flag = s.is_dirty(c as u8) as u8 as f32;
-    }
-    f[n + s.arm as usize] = 1.0;
-    f[2 * n + s.cup as usize] = 1.0;
-    f[3 * n + s.sponge as usize] = 1.0;
-    let held = match s.held {
-        None => 0,
-        Some(Object::Cup) => 1,
-        Some(Object::Sponge) => 2,
-    };
-    f[4 * n + held] = 1.0;
+    out.resize(start + grid.feature_count(), 0.0);
+    grid.write_features(state, &mut out[start..]);
 }
 
 /// Appends a one-hot of `action` over the grid's actions.

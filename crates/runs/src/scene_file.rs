@@ -108,19 +108,19 @@ pub fn from_file(source: &str, file: SceneFile) -> Result<LoadedScene> {
 
 /// The paper's seven table sizes, built into the binary from `scenes/`.
 pub const PAPER_SCENES: [(&str, &str); 7] = [
-    ("3x1", include_str!("../scenes/3x1.toml")),
-    ("4x1", include_str!("../scenes/4x1.toml")),
-    ("5x1", include_str!("../scenes/5x1.toml")),
-    ("6x1", include_str!("../scenes/6x1.toml")),
-    ("7x1", include_str!("../scenes/7x1.toml")),
-    ("2x2", include_str!("../scenes/2x2.toml")),
-    ("3x2", include_str!("../scenes/3x2.toml")),
+    ("3x1", include_str!("../../../scenes/3x1.toml")),
+    ("4x1", include_str!("../../../scenes/4x1.toml")),
+    ("5x1", include_str!("../../../scenes/5x1.toml")),
+    ("6x1", include_str!("../../../scenes/6x1.toml")),
+    ("7x1", include_str!("../../../scenes/7x1.toml")),
+    ("2x2", include_str!("../../../scenes/2x2.toml")),
+    ("3x2", include_str!("../../../scenes/3x2.toml")),
 ];
 
 /// Shipped sizes beyond the paper's, for runs that go further.
 pub const LARGER_SCENES: [(&str, &str); 2] = [
-    ("3x3", include_str!("../scenes/3x3.toml")),
-    ("4x4", include_str!("../scenes/4x4.toml")),
+    ("3x3", include_str!("../../../scenes/3x3.toml")),
+    ("4x4", include_str!("../../../scenes/4x4.toml")),
 ];
 
 /// A shipped scene by its size: one of the paper's, or a larger one.

@@ -1,0 +1,620 @@
+//! `Core`: one environment on either backend, with its affordance source, observation kind and
+//! optional rerun recording. The Python `GridEnv` and `PhysicsEnv` are thin classes over it.
+
+use std::path::Path;
+
+use numpy::PyArray1;
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::intern;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyInt, PyString};
+use tabletop_grid::{
+    Action, ActionMask, Affordances, Effect, Env, Failure, Grid, Object, StateCode, Status,
+    Truncation,
+};
+use tabletop_learn::{AffordanceSource, OracleNoise};
+use tabletop_record::{GridStepLog, Recorder};
+use tabletop_runs::config::{affordance_spec, load_affordances};
+use tabletop_runs::scene_file::{self, LARGER_SCENES, LoadedScene, PAPER_SCENES};
+use tabletop_runs::{AnyEnv, BACKENDS};
+
+use crate::errors::{reset_needed, to_py};
+use crate::exclusive::Exclusive;
+
+/// A scene by a shipped size (`3x1`) or a scene file's path.
+pub fn load_scene(scene: &str) -> anyhow::Result<LoadedScene> {
+    let shipped = PAPER_SCENES
+        .iter()
+        .chain(&LARGER_SCENES)
+        .any(|(n, _)| *n == scene);
+    if shipped {
+        scene_file::paper_scene(scene)
+    } else if Path::new(scene).exists() || scene.ends_with(".toml") {
+        scene_file::load(Path::new(scene))
+    } else {
+        let sizes: Vec<_> = PAPER_SCENES
+            .iter()
+            .chain(&LARGER_SCENES)
+            .map(|(n, _)| *n)
+            .collect();
+        anyhow::bail!(
+            "unknown scene `{scene}`: give a shipped table size ({}) or a scene file (.toml)",
+            sizes.join(", ")
+        )
+    }
+}
+
+/// The shipped table sizes: the paper's, then the larger ones.
+#[pyfunction]
+pub fn shipped_scenes() -> (Vec<&'static str>, Vec<&'static str>) {
+    (
+        PAPER_SCENES.iter().map(|(n, _)| *n).collect(),
+        LARGER_SCENES.iter().map(|(n, _)| *n).collect(),
+    )
+}
+
+/// `(width, height, states, actions, features, source)` of a scene, without building a backend.
+#[pyfunction]
+pub fn scene_info(scene: &str) -> PyResult<(u32, u32, u64, usize, usize, String)> {
+    let loaded = load_scene(scene).map_err(to_py)?;
+    let grid = loaded.scene.grid;
+    Ok((
+        grid.width(),
+        grid.height(),
+        grid.state_count(),
+        grid.action_count(),
+        grid.feature_count(),
+        loaded.source,
+    ))
+}
+
+/// Where an environment's masks come from.
+pub enum Masks {
+    /// The rules' true safe set in the backend's current state.
+    Rules,
+    Source(AffordanceSource),
+}
+
+/// A mask source by name, checked against the scene (a model must be for its table).
+pub struct MaskSpec {
+    spec: Option<tabletop_learn::AffordanceSpec>,
+}
+
+impl MaskSpec {
+    pub fn parse(source: &str, accuracy: f64, noise: &str, grid: Grid) -> anyhow::Result<MaskSpec> {
+        if source == "rules" {
+            return Ok(MaskSpec { spec: None });
+        }
+        let noise = OracleNoise::parse(noise).map_err(|e| anyhow::anyhow!("oracle_noise: {e}"))?;
+        let spec = affordance_spec(source, accuracy, noise).map_err(|e| {
+            anyhow::anyhow!(
+                "affordances: {}",
+                e.to_string()
+                    .replace(" none, oracle", " rules, none, oracle")
+            )
+        })?;
+        let mut method = tabletop_learn::Method {
+            affordances: spec,
+            ..tabletop_learn::Method::classic()
+        };
+        load_affordances(&mut method, grid).map_err(|e| e.context("affordances"))?;
+        Ok(MaskSpec {
+            spec: Some(method.affordances),
+        })
+    }
+
+    /// The source, its noise (if any) drawn from `seed`.
+    pub fn build(&self, grid: Grid, seed: u64) -> Masks {
+        match &self.spec {
+            None => Masks::Rules,
+            Some(spec) => Masks::Source(spec.build(grid, seed)),
+        }
+    }
+}
+
+/// Interned strings of what a step did, built once.
+pub struct Names {
+    effects: Vec<(Effect, Py<PyString>)>,
+    failures: Vec<(Failure, Py<PyString>)>,
+    statuses: [Py<PyString>; 3],
+    step_limit: Py<PyString>,
+}
+
+impl Names {
+    pub fn new(py: Python<'_>) -> Names {
+        let mut effects = vec![Effect::Moved, Effect::NoOp, Effect::Cleaned];
+        for o in [Object::Cup, Object::Sponge] {
+            effects.push(Effect::Picked(o));
+            effects.push(Effect::Placed(o));
+        }
+        effects.extend(Failure::ALL.map(Effect::Failed));
+        let intern = |s: &str| PyString::intern(py, s).unbind();
+        Names {
+            effects: effects
+                .into_iter()
+                .map(|e| (e, intern(&e.name())))
+                .collect(),
+            failures: Failure::ALL
+                .iter()
+                .map(|&f| (f, intern(f.name())))
+                .collect(),
+            statuses: ["running", "final", "failed"].map(intern),
+            step_limit: intern("step limit"),
+        }
+    }
+
+    fn effect<'py>(&self, py: Python<'py>, effect: Effect) -> Bound<'py, PyString> {
+        let (_, name) = self
+            .effects
+            .iter()
+            .find(|(e, _)| *e == effect)
+            .expect("every effect is named");
+        name.bind(py).clone()
+    }
+
+    fn failure<'py>(&self, py: Python<'py>, effect: Effect) -> Option<Bound<'py, PyString>> {
+        match effect {
+            Effect::Failed(f) => self
+                .failures
+                .iter()
+                .find(|(g, _)| *g == f)
+                .map(|(_, n)| n.bind(py).clone()),
+            _ => None,
+        }
+    }
+
+    fn status<'py>(&self, py: Python<'py>, status: Status) -> Bound<'py, PyString> {
+        let i = match status {
+            Status::Running => 0,
+            Status::Final => 1,
+            Status::Failed => 2,
+        };
+        self.statuses[i].bind(py).clone()
+    }
+}
+
+/// The mask as a fresh numpy bool array.
+pub fn mask_array<'py>(
+    py: Python<'py>,
+    mask: ActionMask,
+    actions: usize,
+) -> Bound<'py, PyArray1<bool>> {
+    let mut bools = [false; 7];
+    for (i, b) in bools.iter_mut().enumerate().take(actions) {
+        *b = mask.bits() >> i & 1 == 1;
+    }
+    PyArray1::from_slice(py, &bools[..actions])
+}
+
+/// An action given from Python: an integer (Python's or numpy's) in `0..actions`.
+pub fn parse_action(action: &Bound<'_, PyAny>, actions: usize) -> PyResult<Action> {
+    // A bool is an int to Python, but as an action it is a mistake.
+    let is_bool = action.is_instance_of::<pyo3::types::PyBool>();
+    let not_an_integer = || {
+        PyTypeError::new_err(format!(
+            "action {} of type {} is not an integer: expected an int in [0, {actions})",
+            action.repr().map_or_else(|_| "?".into(), |r| r.to_string()),
+            action
+                .get_type()
+                .name()
+                .map_or_else(|_| "?".into(), |n| n.to_string())
+        ))
+    };
+    let index: i64 = match action.cast::<PyInt>() {
+        Ok(int) if !is_bool => int.extract()?,
+        // numpy's integers and 0-d integer arrays convert through `__index__`.
+        _ if !is_bool => action
+            .call_method0(intern!(action.py(), "__index__"))
+            .and_then(|i| i.extract())
+            .map_err(|_| not_an_integer())?,
+        _ => return Err(not_an_integer()),
+    };
+    usize::try_from(index)
+        .ok()
+        .filter(|&i| i < actions)
+        .and_then(Action::from_index)
+        .ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "action {index} is out of range: expected an int in [0, {actions}) ({})",
+                Action::ALL[..actions]
+                    .iter()
+                    .enumerate()
+                    .map(|(i, a)| format!("{i} {}", a.name()))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+        })
+}
+
+/// Gymnasium's `(observation, reward, terminated, truncated, info)`.
+type StepTuple<'py> = (Bound<'py, PyAny>, f64, bool, bool, Bound<'py, PyDict>);
+
+struct Recording {
+    recorder: Recorder,
+    episodes: u32,
+    step: u32,
+    global_step: u64,
+    ret: f64,
+}
+
+/// Where the episode stands, for the order of calls Gymnasium expects.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    NeverReset,
+    Running,
+    Ended,
+}
+
+#[pyclass(module = "tabletop._core")]
+pub struct Core {
+    env: Exclusive<AnyEnv>,
+    masks: Exclusive<Masks>,
+    mask_spec: MaskSpec,
+    grid: Grid,
+    state: StateCode,
+    features: bool,
+    physics: bool,
+    phase: Phase,
+    names: Names,
+    recording: Option<Exclusive<Recording>>,
+    #[pyo3(get)]
+    source: String,
+}
+
+impl Core {
+    fn mask(&mut self) -> ActionMask {
+        match self.masks.get_mut() {
+            Masks::Rules => self.env.get_mut().action_mask(),
+            Masks::Source(source) => source.afforded(self.state),
+        }
+    }
+
+    fn observation<'py>(&self, py: Python<'py>, state: StateCode) -> PyResult<Bound<'py, PyAny>> {
+        if self.features {
+            let mut out = vec![0i8; self.grid.feature_count()];
+            self.grid.write_features(state, &mut out);
+            Ok(PyArray1::from_vec(py, out).into_any())
+        } else {
+            Ok(state.0.into_pyobject(py)?.into_any())
+        }
+    }
+}
+
+#[pymethods]
+impl Core {
+    /// `scene`: a shipped size or a scene file; `backend`: grid or physics; `affordances`: see
+    /// [`MASK_SOURCES`]; `observation`: `discrete` (the state code) or `features`;
+    /// `rerun`: a `.rrd` path to save a recording to, or `rerun+http://…` / `connect` to stream.
+    #[new]
+    #[pyo3(signature = (scene, backend="grid", max_steps=100, affordances="rules", accuracy=0.9, oracle_noise="fixed", observation="discrete", rerun=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        scene: &str,
+        backend: &str,
+        max_steps: i64,
+        affordances: &str,
+        accuracy: f64,
+        oracle_noise: &str,
+        observation: &str,
+        rerun: Option<&str>,
+    ) -> PyResult<Core> {
+        let features = match observation {
+            "discrete" => false,
+            "features" => true,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "observation `{other}` is unknown: expected discrete (the state code) or features (the decoded state as flags)"
+                )));
+            }
+        };
+        if !BACKENDS.contains(&backend) {
+            return Err(PyValueError::new_err(format!(
+                "backend `{backend}` is unknown: expected {}",
+                BACKENDS.join(" or ")
+            )));
+        }
+        let max_steps = u32::try_from(max_steps)
+            .ok()
+            .filter(|&m| m >= 1)
+            .ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "max_steps {max_steps} is out of range: expected an int ≥ 1"
+                ))
+            })?;
+        let loaded = load_scene(scene).map_err(to_py)?;
+        let grid = loaded.scene.grid;
+        let mask_spec =
+            MaskSpec::parse(affordances, accuracy, oracle_noise, grid).map_err(to_py)?;
+        let physics = backend == "physics";
+        if rerun.is_some() && !physics {
+            return Err(PyValueError::new_err(
+                "render_mode rerun records the arm: it needs the physics backend",
+            ));
+        }
+        let env = py
+            .detach(|| AnyEnv::new(backend, &loaded, max_steps))
+            .map_err(to_py)?;
+        let recording = match rerun {
+            None => None,
+            Some(target) => {
+                let recorder = if target.starts_with("rerun") || target == "connect" {
+                    Recorder::connect((target != "connect").then_some(target), 30.0)
+                } else {
+                    Recorder::save(Path::new(target), 30.0)
+                }
+                .map_err(|e| PyValueError::new_err(format!("rerun {target}: {e}")))?;
+                Some(Exclusive::new(Recording {
+                    recorder,
+                    episodes: 0,
+                    step: 0,
+                    global_step: 0,
+                    ret: 0.0,
+                }))
+            }
+        };
+        let masks = mask_spec.build(grid, 0);
+        let mut core = Core {
+            env: Exclusive::new(env),
+            masks: Exclusive::new(masks),
+            mask_spec,
+            grid,
+            state: StateCode(0),
+            features,
+            physics,
+            phase: Phase::NeverReset,
+            names: Names::new(py),
+            recording,
+            source: loaded.source,
+        };
+        if let Some(recording) = core.recording.as_mut() {
+            let hooks = recording.get_mut().recorder.clone();
+            if let AnyEnv::Physics(env) = core.env.get_mut() {
+                env.set_hooks(Some(Box::new(move || hooks.frame_hook())));
+            }
+        }
+        Ok(core)
+    }
+
+    #[getter]
+    fn n_states(&self) -> u64 {
+        self.grid.state_count()
+    }
+
+    #[getter]
+    fn n_actions(&self) -> usize {
+        self.grid.action_count()
+    }
+
+    #[getter]
+    fn n_features(&self) -> usize {
+        self.grid.feature_count()
+    }
+
+    #[getter]
+    fn width(&self) -> u32 {
+        self.grid.width()
+    }
+
+    #[getter]
+    fn height(&self) -> u32 {
+        self.grid.height()
+    }
+
+    /// Starts an episode: `seed` draws random placements, `source_seed` (when given) redraws
+    /// the affordance source's noise. Returns `(observation, info)`.
+    #[pyo3(signature = (seed, source_seed=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: u64,
+        source_seed: Option<u64>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
+        if let Some(s) = source_seed {
+            *self.masks.get_mut() = self.mask_spec.build(self.grid, s);
+        }
+        let env = self.env.get_mut();
+        self.state = if self.physics {
+            py.detach(|| env.reset(seed))
+        } else {
+            env.reset(seed)
+        };
+        self.phase = Phase::Running;
+        if let Some(recording) = self.recording.as_mut() {
+            let recording = recording.get_mut();
+            if let AnyEnv::Physics(env) = self.env.get_mut() {
+                let world = env.world().expect("reset built a world");
+                if recording.episodes == 0 {
+                    recording
+                        .recorder
+                        .log_scene(world, &env.builder().model)
+                        .map_err(|e| PyValueError::new_err(format!("rerun: {e}")))?;
+                }
+                recording
+                    .recorder
+                    .start_episode(recording.episodes, world)
+                    .map_err(|e| PyValueError::new_err(format!("rerun: {e}")))?;
+            }
+            recording.episodes += 1;
+            recording.step = 0;
+            recording.ret = 0.0;
+        }
+        let mask = self.mask();
+        let info = PyDict::new(py);
+        info.set_item(
+            intern!(py, "action_mask"),
+            mask_array(py, mask, self.grid.action_count()),
+        )?;
+        info.set_item(
+            intern!(py, "status"),
+            self.names.status(py, Status::Running),
+        )?;
+        Ok((self.observation(py, self.state)?, info))
+    }
+
+    /// One action: `(observation, reward, terminated, truncated, info)`, as Gymnasium's `step`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: &Bound<'py, PyAny>,
+    ) -> PyResult<StepTuple<'py>> {
+        let actions = self.grid.action_count();
+        let action = parse_action(action, actions)?;
+        match self.phase {
+            Phase::Running => {}
+            Phase::NeverReset => return Err(reset_needed(py, "step() before reset(): call reset() to start an episode".into())),
+            Phase::Ended => return Err(reset_needed(py, "step() after the episode ended (terminated or truncated): call reset() to start another".into())),
+        }
+        if let Some(recording) = self.recording.as_mut() {
+            let recording = recording.get_mut();
+            recording.global_step += 1;
+            recording.recorder.begin_step(recording.global_step);
+        }
+        let env = self.env.get_mut();
+        let step = if self.physics {
+            py.detach(|| env.step(action))
+        } else {
+            env.step(action)
+        };
+        let afforded = self.mask();
+        if let Some(recording) = self.recording.as_mut() {
+            let recording = recording.get_mut();
+            recording.ret += step.reward as f64;
+            recording
+                .recorder
+                .log_grid_step(
+                    recording.global_step,
+                    &GridStepLog {
+                        episode: recording.episodes.saturating_sub(1),
+                        step: recording.step,
+                        action: action.name(),
+                        reward: step.reward,
+                        ret: recording.ret,
+                        q_values: Vec::new(),
+                        afforded: Vec::new(),
+                        outcome: match &step.info.truncation {
+                            Some(why) => format!("truncated ({why})"),
+                            None => step.info.effect.name(),
+                        },
+                    },
+                )
+                .map_err(|e| PyValueError::new_err(format!("rerun: {e}")))?;
+            recording.step += 1;
+        }
+        self.state = step.observation;
+        if step.terminated || step.truncated {
+            self.phase = Phase::Ended;
+        }
+        let info = PyDict::new(py);
+        info.set_item(
+            intern!(py, "action_mask"),
+            mask_array(py, afforded, actions),
+        )?;
+        info.set_item(
+            intern!(py, "effect"),
+            self.names.effect(py, step.info.effect),
+        )?;
+        info.set_item(
+            intern!(py, "failure"),
+            self.names.failure(py, step.info.effect),
+        )?;
+        info.set_item(
+            intern!(py, "status"),
+            self.names.status(py, step.info.status),
+        )?;
+        match &step.info.truncation {
+            None => info.set_item(intern!(py, "truncation"), py.None())?,
+            Some(Truncation::StepLimit) => {
+                info.set_item(intern!(py, "truncation"), self.names.step_limit.bind(py))?
+            }
+            Some(other) => info.set_item(intern!(py, "truncation"), other.to_string())?,
+        }
+        Ok((
+            self.observation(py, step.observation)?,
+            f64::from(step.reward),
+            step.terminated,
+            step.truncated,
+            info,
+        ))
+    }
+
+    /// The afforded set in the current state, as a fresh bool array (MaskablePPO's
+    /// `action_masks`).
+    fn action_masks<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        if self.phase == Phase::NeverReset {
+            return Err(reset_needed(
+                py,
+                "action_masks() before reset(): call reset() first".into(),
+            ));
+        }
+        let mask = self.mask();
+        Ok(mask_array(py, mask, self.grid.action_count()))
+    }
+
+    /// The current state, decoded: `{"code", "dirty", "arm", "cup", "sponge", "held"}`.
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.grid.decode_fields(self.state);
+        let d = PyDict::new(py);
+        d.set_item("code", self.state.0)?;
+        d.set_item(
+            "dirty",
+            s.dirty_cells()
+                .map(u32::from)
+                .filter(|&c| c < self.grid.cells())
+                .collect::<Vec<_>>(),
+        )?;
+        d.set_item("arm", s.arm)?;
+        d.set_item("cup", s.cup)?;
+        d.set_item("sponge", s.sponge)?;
+        d.set_item("held", s.held.map(|o| o.name()))?;
+        Ok(d)
+    }
+
+    /// The features of a state code, as the `features` observation gives them.
+    fn features<'py>(&self, py: Python<'py>, code: u64) -> PyResult<Bound<'py, PyArray1<i8>>> {
+        self.grid
+            .decode(StateCode(code))
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let mut out = vec![0i8; self.grid.feature_count()];
+        self.grid.write_features(StateCode(code), &mut out);
+        Ok(PyArray1::from_vec(py, out))
+    }
+
+    /// Writes out what a recording holds.
+    fn close(&mut self) {
+        if let Some(recording) = self.recording.as_mut() {
+            recording.get_mut().recorder.flush();
+        }
+    }
+}
+
+/// Seconds the Rust `Env` takes for `actions` on `scene` (reset when an episode ends): the
+/// benchmark's reference for the same steps from Python.
+#[pyfunction]
+pub fn time_rollout(
+    py: Python<'_>,
+    scene: &str,
+    backend: &str,
+    actions: Vec<usize>,
+    seed: u64,
+) -> PyResult<f64> {
+    let loaded = load_scene(scene).map_err(to_py)?;
+    let mut env = AnyEnv::new(backend, &loaded, 100).map_err(to_py)?;
+    let count = loaded.scene.grid.action_count();
+    let actions = actions
+        .into_iter()
+        .map(|a| Action::ALL.get(a).copied().filter(|x| x.index() < count))
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| PyValueError::new_err(format!("actions must be in [0, {count})")))?;
+    Ok(py.detach(|| {
+        env.reset(seed);
+        let start = std::time::Instant::now();
+        for &a in &actions {
+            let step = env.step(a);
+            if step.terminated || step.truncated {
+                env.reset(seed);
+            }
+        }
+        start.elapsed().as_secs_f64()
+    }))
+}

@@ -1,0 +1,343 @@
+//! A training run's resolved configuration, written as `config.toml` beside its outputs, and the
+//! options it is built from (the command line's flags, the Python package's keywords).
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{Context, Result, anyhow, bail};
+use serde::{Deserialize, Serialize};
+use tabletop_grid::Grid;
+use tabletop_learn::{
+    AffordanceSpec, DEFAULT_DENSE_BUDGET, Exploration, Method, Mode, OracleNoise, RunSpec,
+    SarsaConfig, Techniques,
+};
+
+use crate::backend::BACKENDS;
+use crate::scene_file::{LoadedScene, SceneFile};
+
+/// Version of the `config.toml` layout.
+pub const CONFIG_FORMAT: u32 = 1;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    pub format: u32,
+    pub backend: String,
+    /// Where the scene was read from; `scene` below is what was read, with defaults filled in.
+    pub scene_path: String,
+    pub seed: u64,
+    pub episodes: u32,
+    pub max_steps: u32,
+    pub eval_episodes: u32,
+    pub dense_budget_bytes: u64,
+    pub method: Method,
+    pub sarsa: SarsaConfig,
+    pub scene: SceneFile,
+}
+
+impl RunConfig {
+    /// The configuration of `spec` on `scene` with `backend`.
+    pub fn new(backend: &str, scene: &LoadedScene, spec: &RunSpec) -> RunConfig {
+        RunConfig {
+            format: CONFIG_FORMAT,
+            backend: backend.to_string(),
+            scene_path: scene.source.clone(),
+            seed: spec.seed,
+            episodes: spec.episodes,
+            max_steps: spec.max_steps,
+            eval_episodes: spec.eval_episodes,
+            dense_budget_bytes: spec.dense_budget,
+            method: spec.method.clone(),
+            sarsa: spec.sarsa,
+            scene: scene.resolved(),
+        }
+    }
+
+    /// The run it describes, on `scene`.
+    pub fn spec(&self, scene: &LoadedScene) -> RunSpec {
+        RunSpec {
+            scene: scene.scene,
+            method: self.method.clone(),
+            sarsa: self.sarsa,
+            episodes: self.episodes,
+            max_steps: self.max_steps,
+            seed: self.seed,
+            eval_episodes: self.eval_episodes,
+            dense_budget: self.dense_budget_bytes,
+        }
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a run config serialises")
+    }
+
+    pub fn read(path: &Path) -> Result<RunConfig> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let mut config: RunConfig = toml::from_str(&text)
+            .map_err(|e| anyhow!("{}: {}", path.display(), e.message().trim()))?;
+        if config.format != CONFIG_FORMAT {
+            bail!(
+                "{}: config format {} is not supported: this build reads format {CONFIG_FORMAT}",
+                path.display(),
+                config.format
+            );
+        }
+        let table = &config.scene.table;
+        let grid = Grid::new(table.width, table.height)
+            .map_err(|e| anyhow!("{}: scene.table: {e}", path.display()))?;
+        config
+            .method
+            .validate()
+            .map_err(|e| anyhow!("{}: method.{e}", path.display()))?;
+        load_affordances(&mut config.method, grid)
+            .map_err(|e| anyhow!("{}: method.affordances: {e}", path.display()))?;
+        Ok(config)
+    }
+
+    /// The scene as the run resolved it; paths in it stay relative to the original file's folder.
+    pub fn loaded_scene(&self) -> Result<LoadedScene> {
+        let mut loaded = crate::scene_file::from_file(&self.scene_path, self.scene.clone())?;
+        if let Some(dir) = Path::new(&self.scene_path).parent().filter(|d| d.is_dir()) {
+            loaded.dir = dir.to_path_buf();
+        }
+        Ok(loaded)
+    }
+}
+
+/// What `--affordances` and `affordances=` accept.
+pub const AFFORDANCE_SOURCES: &str =
+    "none, oracle or model:FILE (a model from `tabletop affordances train`)";
+
+/// Checks an affordance source's name: `none`, `oracle` or `model:FILE`.
+pub fn parse_source(s: &str) -> Result<String, String> {
+    match s {
+        "none" | "oracle" => Ok(s.to_string()),
+        _ if s.strip_prefix("model:").is_some_and(|p| !p.is_empty()) => Ok(s.to_string()),
+        _ => Err(format!(
+            "unknown affordance source `{s}`: expected {AFFORDANCE_SOURCES}"
+        )),
+    }
+}
+
+/// The affordance source a name gives, its model not yet read.
+pub fn affordance_spec(source: &str, accuracy: f64, noise: OracleNoise) -> Result<AffordanceSpec> {
+    let source = parse_source(source).map_err(|e| anyhow!(e))?;
+    if !(0.0..=1.0).contains(&accuracy) {
+        bail!("accuracy = {accuracy} is out of range: expected a number in [0, 1]");
+    }
+    Ok(match source.as_str() {
+        "oracle" => AffordanceSpec::Oracle { accuracy, noise },
+        "none" => AffordanceSpec::None,
+        model => AffordanceSpec::Model {
+            path: model.trim_start_matches("model:").to_string(),
+            kind: String::new(),
+            table: None,
+        },
+    })
+}
+
+/// Loads a model source's file and works out its afforded sets for every state of `grid`;
+/// other sources need nothing.
+pub fn load_affordances(method: &mut Method, grid: Grid) -> Result<()> {
+    if let AffordanceSpec::Model { path, kind, table } = &mut method.affordances {
+        let model = crate::model_file::read_model(Path::new(path.as_str()))?;
+        if model.grid() != grid {
+            bail!(
+                "model {path} is for a {}x{} table, but the scene is {}x{}: train a model on a dataset of this table",
+                model.info.width,
+                model.info.height,
+                grid.width(),
+                grid.height()
+            );
+        }
+        *kind = model.kind().name().to_string();
+        *table = Some(Arc::new(
+            model.tabulate().map_err(|e| anyhow!("model {path}: {e}"))?,
+        ));
+    }
+    Ok(())
+}
+
+/// How the agent learns: affordance source and mode, and the techniques beyond the paper's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MethodOptions {
+    /// `none`, `oracle` or `model:FILE`.
+    pub affordances: String,
+    pub accuracy: f64,
+    pub oracle_noise: OracleNoise,
+    pub mode: Mode,
+    pub lambda: f64,
+    pub planning: u32,
+    pub exploration: Exploration,
+    /// The project's best method; the mode and the techniques must then be left as they are.
+    pub best: bool,
+}
+
+impl Default for MethodOptions {
+    fn default() -> MethodOptions {
+        MethodOptions {
+            affordances: "none".into(),
+            accuracy: 0.9,
+            oracle_noise: OracleNoise::Fixed,
+            mode: Mode::Explore,
+            lambda: 0.0,
+            planning: 0,
+            exploration: Exploration::EpsilonGreedy,
+            best: false,
+        }
+    }
+}
+
+impl MethodOptions {
+    /// The method, checked; a model source's file is not yet read (see [`load_affordances`]).
+    pub fn method(&self) -> Result<Method> {
+        let affordances = affordance_spec(&self.affordances, self.accuracy, self.oracle_noise)?;
+        let method = if self.best {
+            let plain = MethodOptions::default();
+            if self.mode != plain.mode
+                || self.lambda != plain.lambda
+                || self.planning != plain.planning
+                || self.exploration != plain.exploration
+            {
+                bail!(
+                    "best = true is the project's best method (frontier exploration, planning 50, adaptive mode): it cannot be used with mode, lambda, planning or exploration"
+                );
+            }
+            Method::frontier(affordances)
+        } else {
+            Method {
+                affordances,
+                mode: self.mode,
+                techniques: Techniques {
+                    lambda: self.lambda,
+                    planning: self.planning,
+                    exploration: self.exploration,
+                },
+            }
+        };
+        method.validate().map_err(|e| anyhow!(e))?;
+        Ok(method)
+    }
+}
+
+/// Everything a SARSA run on a scene needs: the options of `train` and `dataset`, and of the
+/// Python package's `tabletop.train`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LearnOptions {
+    pub scene: Option<PathBuf>,
+    /// `grid` or `physics`.
+    pub backend: String,
+    pub method: MethodOptions,
+    pub sarsa: SarsaConfig,
+    pub episodes: u32,
+    pub max_steps: u32,
+    pub seed: u64,
+    /// Largest dense Q-table in MiB.
+    pub q_budget_mib: u64,
+}
+
+impl Default for LearnOptions {
+    fn default() -> LearnOptions {
+        LearnOptions {
+            scene: None,
+            backend: "grid".into(),
+            method: MethodOptions::default(),
+            sarsa: SarsaConfig {
+                alpha: 0.3,
+                gamma: 0.9,
+                epsilon: 0.1,
+            },
+            episodes: 1000,
+            max_steps: 100,
+            seed: 0,
+            q_budget_mib: DEFAULT_DENSE_BUDGET >> 20,
+        }
+    }
+}
+
+impl LearnOptions {
+    /// Reads the scene and checks every option; nothing is written before this succeeds. An
+    /// option's error names it as `name` spells it (`--max-steps` on the command line,
+    /// `max_steps` in Python).
+    pub fn resolve(
+        &self,
+        eval_episodes: u32,
+        name: &dyn Fn(&str) -> String,
+    ) -> Result<(LoadedScene, RunSpec)> {
+        let scene = self.scene.as_ref().ok_or_else(|| {
+            anyhow!(
+                "{} is missing: give a scene file, such as scenes/3x1.toml",
+                name("scene")
+            )
+        })?;
+        self.check(name)?;
+        let loaded = crate::scene_file::load(scene)?;
+        self.resolve_scene(loaded, eval_episodes, name)
+    }
+
+    /// As [`LearnOptions::resolve`], on a scene already read (a shipped one, say); `scene` is
+    /// not looked at.
+    pub fn resolve_scene(
+        &self,
+        loaded: LoadedScene,
+        eval_episodes: u32,
+        name: &dyn Fn(&str) -> String,
+    ) -> Result<(LoadedScene, RunSpec)> {
+        self.check(name)?;
+        let mut method = self
+            .method
+            .method()
+            .map_err(|e| option_error(&e.to_string(), name))?;
+        load_affordances(&mut method, loaded.scene.grid)?;
+        let spec = RunSpec {
+            scene: loaded.scene,
+            method,
+            sarsa: self.sarsa,
+            episodes: self.episodes,
+            max_steps: self.max_steps,
+            seed: self.seed,
+            eval_episodes,
+            dense_budget: self.q_budget_mib << 20,
+        };
+        Ok((loaded, spec))
+    }
+
+    /// The options that need no scene.
+    fn check(&self, name: &dyn Fn(&str) -> String) -> Result<()> {
+        if !BACKENDS.contains(&self.backend.as_str()) {
+            bail!(
+                "{} `{}` is unknown: expected {}",
+                name("backend"),
+                self.backend,
+                BACKENDS.join(" or ")
+            );
+        }
+        for (field, value) in [("episodes", self.episodes), ("max_steps", self.max_steps)] {
+            if value == 0 {
+                bail!("{} = 0 is out of range: expected at least 1", name(field));
+            }
+        }
+        self.method
+            .method()
+            .map_err(|e| option_error(&e.to_string(), name))?;
+        self.sarsa.validate().map_err(|e| option_error(&e, name))?;
+        Ok(())
+    }
+}
+
+/// `lambda = 1.5 is out of range…` as a front end names its option: `--lambda 1.5 is out of
+/// range…`, or `lambda = 1.5` kept.
+pub fn option_error(message: &str, name: &dyn Fn(&str) -> String) -> anyhow::Error {
+    match message.split_once(" = ") {
+        Some((field, rest)) if !field.contains(' ') => {
+            let named = name(field);
+            if named.starts_with("--") {
+                anyhow!("{named} {rest}")
+            } else {
+                anyhow!("{named} = {rest}")
+            }
+        }
+        _ => anyhow!("{message}"),
+    }
+}

@@ -1,0 +1,16 @@
+//! What the `tabletop` command line and the Python package share, so that neither writes it
+//! twice: scene files and the shipped scenes, the backend an environment runs on, affordance
+//! sources by name, training runs in their folders (create, checkpoint, resume, finish), and
+//! atomic writes.
+
+pub mod backend;
+pub mod config;
+pub mod model_file;
+pub mod output;
+pub mod scene_file;
+pub mod train;
+
+pub use backend::{AnyEnv, BACKENDS};
+pub use config::{LearnOptions, MethodOptions, RunConfig};
+pub use scene_file::LoadedScene;
+pub use train::{Summary, TrainingRun};

@@ -1,0 +1,347 @@
+//! A training run in its folder: `config.toml`, `episodes.csv`, `summary.json`, `q.bin`,
+//! `curve.png`, and while unfinished `progress.json`, from which it resumes.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, Result, anyhow, bail};
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+use tabletop_learn::{
+    AffordanceSource, Checkpoint, EpisodeRecord, Experience, Learner, LearnerState, MeanStd,
+    Observer, RunSpec, TrainingSummary, episodes_csv, evaluate, moving_average,
+};
+use tabletop_report::{Curve, Figure, Stroke};
+
+use crate::backend::AnyEnv;
+use crate::config::RunConfig;
+use crate::output::{prepare_dir, write_atomic, write_atomic_with};
+use crate::scene_file::LoadedScene;
+
+/// `summary.json`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Summary {
+    pub scene: String,
+    pub size: String,
+    pub backend: String,
+    pub method: String,
+    pub seed: u64,
+    pub training: TrainingSummary,
+    pub evaluation: EvaluationSummary,
+    pub q_table: QTableSummary,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EvaluationSummary {
+    pub episodes: usize,
+    pub returns: MeanStd,
+    pub success_rate: f64,
+    pub failure_rate: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct QTableSummary {
+    pub storage: String,
+    pub stored_states: u64,
+    pub memory_bytes: u64,
+}
+
+/// `progress.json`: where an unfinished run stands, beside its `q.bin`.
+#[derive(Serialize, Deserialize)]
+struct Progress {
+    format: u32,
+    learner: LearnerState,
+    /// The affordance source's own stream (per-query oracle noise), if it has one.
+    affordance_stream: Option<Pcg64Mcg>,
+    records: Vec<EpisodeRecord>,
+}
+
+const PROGRESS_FORMAT: u32 = 1;
+
+/// The files of a run folder.
+pub const SUMMARY_FILE: &str = "summary.json";
+pub const CONFIG_FILE: &str = "config.toml";
+pub const PROGRESS_FILE: &str = "progress.json";
+pub const EXPERIENCE_FILE: &str = "experience.bin";
+
+/// A run being trained in its folder.
+pub struct TrainingRun {
+    pub out: PathBuf,
+    pub config: RunConfig,
+    pub scene: LoadedScene,
+    pub spec: RunSpec,
+    env: AnyEnv,
+    affordances: AffordanceSource,
+    learner: Learner,
+    records: Vec<EpisodeRecord>,
+    done_before: usize,
+    /// Checkpoint every this many episodes (0: only when stopped and at the end).
+    checkpoint_every: u32,
+}
+
+impl TrainingRun {
+    /// A new run of `config` on `scene` in `out`: refused if `out` holds a finished run, unless
+    /// `force`. Only once the backend is known to build is anything written.
+    pub fn create(out: &Path, config: RunConfig, scene: LoadedScene, force: bool) -> Result<Self> {
+        let run = Self::start(out, config, scene)?;
+        prepare_dir(out, SUMMARY_FILE, force)?;
+        write_atomic(&out.join(CONFIG_FILE), run.config.to_toml().as_bytes())?;
+        Ok(run)
+    }
+
+    /// The unfinished run in `out`, from its last checkpoint; its `config.toml` gives the rest.
+    pub fn resume(out: &Path) -> Result<Self> {
+        if out.join(SUMMARY_FILE).exists() {
+            bail!(
+                "{} holds a finished run ({SUMMARY_FILE} exists): nothing to resume",
+                out.display()
+            );
+        }
+        let config = RunConfig::read(&out.join(CONFIG_FILE))?;
+        let scene = config.loaded_scene()?;
+        let mut run = Self::start(out, config, scene)?;
+        let q_path = out.join("q.bin");
+        let bytes =
+            std::fs::read(&q_path).with_context(|| format!("cannot read {}", q_path.display()))?;
+        let checkpoint =
+            Checkpoint::from_bytes(&bytes).map_err(|e| anyhow!("{}: {e}", q_path.display()))?;
+        if checkpoint.grid != run.spec.scene.grid {
+            bail!(
+                "{} is for another table than {}",
+                q_path.display(),
+                run.scene.source
+            );
+        }
+        let progress_path = out.join(PROGRESS_FILE);
+        let text = std::fs::read_to_string(&progress_path)
+            .with_context(|| format!("cannot read {}", progress_path.display()))?;
+        let progress: Progress = serde_json::from_str(&text).map_err(|e| {
+            anyhow!(
+                "{}: not a valid progress file: {e}",
+                progress_path.display()
+            )
+        })?;
+        if progress.format != PROGRESS_FORMAT
+            || progress.records.len() != progress.learner.episodes as usize
+        {
+            bail!("{}: an inconsistent progress file", progress_path.display());
+        }
+        let mut learner = std::mem::replace(&mut run.learner, run.spec.learner(&run.env));
+        learner.q = checkpoint.q;
+        learner = learner.resume(progress.learner);
+        if learner.experience().is_some() {
+            learner.set_experience(read_experience(out, &run.spec)?);
+        }
+        run.learner = learner;
+        if let Some(stream) = progress.affordance_stream {
+            run.affordances.set_stream(stream);
+        }
+        run.done_before = progress.records.len();
+        run.records = progress.records;
+        Ok(run)
+    }
+
+    fn start(out: &Path, config: RunConfig, scene: LoadedScene) -> Result<Self> {
+        let spec = config.spec(&scene);
+        let env = AnyEnv::new(&config.backend, &scene, spec.max_steps)?;
+        let affordances = spec
+            .method
+            .affordances
+            .build_for_run(spec.scene.grid, spec.seed);
+        let learner = spec.learner(&env);
+        let checkpoint_every = if config.backend == "physics" { 25 } else { 0 };
+        Ok(TrainingRun {
+            out: out.to_path_buf(),
+            config,
+            scene,
+            spec,
+            env,
+            affordances,
+            learner,
+            records: Vec::new(),
+            done_before: 0,
+            checkpoint_every,
+        })
+    }
+
+    /// Checkpoint every `every` episodes instead of the backend's default (25 on physics, only
+    /// at the end on the grid).
+    pub fn checkpoint_every(mut self, every: Option<u32>) -> Self {
+        if let Some(every) = every {
+            self.checkpoint_every = every;
+        }
+        self
+    }
+
+    /// The episodes run so far, those of earlier sessions included.
+    pub fn records(&self) -> &[EpisodeRecord] {
+        &self.records
+    }
+
+    /// Episodes the run had done when this session began.
+    pub fn done_before(&self) -> usize {
+        self.done_before
+    }
+
+    /// Trains until the last episode, or until `stop` is raised: then the episode under way
+    /// ends, the run is saved, and this returns false.
+    pub fn train(&mut self, observer: &mut dyn Observer, stop: &AtomicBool) -> Result<bool> {
+        let every = self.checkpoint_every;
+        while self.learner.episodes() < self.spec.episodes {
+            let record = self
+                .learner
+                .run_episode(&mut self.env, &mut self.affordances, observer);
+            self.records.push(record);
+            let done = self.learner.episodes();
+            let stopped = stop.load(Ordering::SeqCst);
+            if stopped || (every > 0 && done.is_multiple_of(every) && done < self.spec.episodes) {
+                self.write_checkpoint()?;
+            }
+            if stopped {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    fn write_checkpoint(&self) -> Result<()> {
+        let checkpoint = Checkpoint {
+            grid: self.spec.scene.grid,
+            q: self.learner.q.clone(),
+        };
+        write_atomic(&self.out.join("q.bin"), &checkpoint.to_bytes())?;
+        write_experience(&self.out, &self.spec, &self.learner)?;
+        write_atomic(
+            &self.out.join("episodes.csv"),
+            episodes_csv(&self.records).as_bytes(),
+        )?;
+        let progress = Progress {
+            format: PROGRESS_FORMAT,
+            learner: self.learner.state(),
+            affordance_stream: self.affordances.stream(),
+            records: self.records.clone(),
+        };
+        write_atomic(
+            &self.out.join(PROGRESS_FILE),
+            serde_json::to_string(&progress)?.as_bytes(),
+        )
+    }
+
+    /// After training: the greedy evaluation, the final files, `summary.json` last (it marks
+    /// the run as complete).
+    pub fn finish(mut self) -> Result<(Summary, Vec<EpisodeRecord>)> {
+        if self.learner.episodes() < self.spec.episodes {
+            bail!(
+                "{}: {} of {} episodes trained: train to the end before finishing",
+                self.out.display(),
+                self.learner.episodes(),
+                self.spec.episodes
+            );
+        }
+        let spec = &self.spec;
+        let grid = spec.scene.grid;
+        self.learner.consolidate();
+        let evaluation = evaluate(
+            &mut self.env,
+            &self.learner.q,
+            &mut self.learner.shielded(&mut self.affordances, &grid),
+            spec.method.mode,
+            spec.eval_episodes,
+            spec.seed,
+        );
+        let summary = Summary {
+            scene: self.scene.source.clone(),
+            size: self.scene.size(),
+            backend: self.config.backend.clone(),
+            method: spec.method.label(),
+            seed: spec.seed,
+            evaluation: EvaluationSummary {
+                episodes: evaluation.episodes.len(),
+                returns: evaluation.mean_std(),
+                success_rate: evaluation.success_rate(),
+                failure_rate: evaluation.failure_rate(),
+            },
+            q_table: QTableSummary {
+                storage: self.learner.q.storage().name().into(),
+                stored_states: self.learner.q.stored_states(),
+                memory_bytes: self.learner.q.memory_bytes(),
+            },
+            training: TrainingSummary::of(&self.records),
+        };
+        let out = &self.out;
+        write_atomic(
+            &out.join("episodes.csv"),
+            episodes_csv(&self.records).as_bytes(),
+        )?;
+        write_experience(out, spec, &self.learner)?;
+        let checkpoint = Checkpoint {
+            grid,
+            q: self.learner.q,
+        };
+        write_atomic(&out.join("q.bin"), &checkpoint.to_bytes())?;
+        let returns: Vec<f64> = self.records.iter().map(|r| r.ret).collect();
+        let figure = learning_curve(
+            &format!("{} table, {}", self.scene.size(), spec.method.label()),
+            &returns,
+        );
+        write_atomic_with(&out.join("curve.png"), |temp| {
+            Ok(figure.save_png(temp, 960, 540)?)
+        })?;
+        write_atomic(
+            &out.join(SUMMARY_FILE),
+            serde_json::to_string_pretty(&summary)?.as_bytes(),
+        )?;
+        let _ = std::fs::remove_file(out.join(PROGRESS_FILE));
+        Ok((summary, self.records))
+    }
+}
+
+/// `experience.bin`: what a learner using techniques beyond the paper's keeps besides its
+/// Q-table (the model of what it saw, the planning queue).
+fn write_experience(out: &Path, spec: &RunSpec, learner: &Learner) -> Result<()> {
+    match learner.experience() {
+        Some(e) => write_atomic(&out.join(EXPERIENCE_FILE), &e.to_bytes(&spec.scene.grid)),
+        None => Ok(()),
+    }
+}
+
+/// Reads the `experience.bin` beside a run's `q.bin`, for a run of `spec`.
+pub fn read_experience(dir: &Path, spec: &RunSpec) -> Result<Experience> {
+    let path = dir.join(EXPERIENCE_FILE);
+    let bytes = std::fs::read(&path).with_context(|| {
+        format!(
+            "cannot read {}: a run with {} keeps its experience there",
+            path.display(),
+            spec.method.label()
+        )
+    })?;
+    Experience::from_bytes(
+        &bytes,
+        &spec.scene.grid,
+        spec.method.techniques,
+        spec.max_steps,
+    )
+    .map_err(|e| anyhow!("{}: {e}", path.display()))
+}
+
+/// Return per episode, faint, under its 20-episode moving average.
+pub fn learning_curve(title: &str, returns: &[f64]) -> Figure {
+    let raw = Curve {
+        width: 1,
+        opacity: 0.3,
+        ..Curve::line("return", 0, Stroke::Solid, returns.to_vec())
+    };
+    let smooth = Curve::line(
+        "moving average (20)",
+        0,
+        Stroke::Solid,
+        moving_average(returns, 20),
+    );
+    Figure {
+        title: title.into(),
+        x_label: "episode".into(),
+        y_label: "return".into(),
+        curves: vec![raw, smooth],
+        y_range: Some((-2.1, 1.1)),
+    }
+}

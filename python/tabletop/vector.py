@@ -1,0 +1,92 @@
+"""``GridVectorEnv``: N grid environments stepped in one call in Rust, numpy arrays in and out,
+with Gymnasium 1.x's next-step autoreset."""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence, Union
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from tabletop import _core
+
+_SEED_BOUND = 2**63
+
+
+class GridVectorEnv(VectorEnv):
+    """``num_envs`` copies of ``GridEnv`` (same options), stepped together in Rust.
+
+    ``step(actions)`` takes one action per environment and returns arrays: observations,
+    rewards (float64), terminated and truncated (bool), and ``info["action_mask"]``
+    (``[num_envs, actions]`` bool). An environment that ended on one call is reset on the next
+    (its action ignored, reward 0), as Gymnasium's ``AutoresetMode.NEXT_STEP``.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scene: str = "3x1",
+        *,
+        max_episode_steps: int = 100,
+        affordances: str = "rules",
+        accuracy: float = 0.9,
+        oracle_noise: str = "fixed",
+        observation: str = "discrete",
+        render_mode: Optional[str] = None,
+    ):
+        if render_mode is not None:
+            raise ValueError(f"render_mode {render_mode!r}: the vector environment does not render")
+        self._core = _core.VectorCore(
+            str(scene), num_envs, max_episode_steps, affordances, accuracy, oracle_noise, observation
+        )
+        self.num_envs = num_envs
+        self.render_mode = None
+        self.scene = self._core.source
+        self.single_action_space = spaces.Discrete(self._core.n_actions)
+        self.action_space = spaces.MultiDiscrete(np.full(num_envs, self._core.n_actions))
+        if observation == "features":
+            self.single_observation_space = spaces.MultiBinary(self._core.n_features)
+        else:
+            self.single_observation_space = spaces.Discrete(self._core.n_states)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+
+    def reset(
+        self,
+        *,
+        seed: Optional[Union[int, Sequence[int]]] = None,
+        options: Optional[dict] = None,
+    ):
+        if seed is None or isinstance(seed, (int, np.integer)):
+            super().reset(seed=None if seed is None else int(seed))
+            if seed is None:
+                seeds = [int(s) for s in self.np_random.integers(_SEED_BOUND, size=self.num_envs)]
+            else:
+                seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = [int(s) for s in seed]
+            if len(seeds) != self.num_envs:
+                raise ValueError(
+                    f"{len(seeds)} seeds for {self.num_envs} environments: expected one per environment"
+                )
+            super().reset(seed=seeds[0])
+        source_seeds = None if seed is None else seeds
+        obs, masks = self._core.reset(seeds, source_seeds)
+        return obs, {"action_mask": masks}
+
+    def step(self, actions):
+        if not (isinstance(actions, np.ndarray) and actions.dtype == np.int64):
+            actions = np.asarray(actions)
+            if actions.dtype.kind not in "iu":
+                raise TypeError(
+                    f"actions of dtype {actions.dtype}: expected integers in [0, {self._core.n_actions})"
+                )
+            actions = actions.astype(np.int64)
+        obs, rewards, terminated, truncated, masks = self._core.step(actions.reshape(-1))
+        return obs, rewards, terminated, truncated, {"action_mask": masks}
+
+    def action_masks(self) -> np.ndarray:
+        return self._core.action_masks()

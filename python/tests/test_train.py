@@ -1,0 +1,34 @@
+"""`tabletop.train`: the CLI's learner from Python, its records those of `episodes.csv`."""
+
+import csv
+
+import pytest
+
+import tabletop
+
+
+def test_train_returns_the_records_and_the_run_folder(tmp_path, cli):
+    result = tabletop.train("3x1", out=tmp_path / "py", affordances="oracle", episodes=200, seed=4)
+    assert len(result.records) == 200
+    assert (result.path / "summary.json").exists() and (result.path / "q.bin").exists()
+    assert result.summary["training"]["episodes"] == 200
+    rows = list(csv.DictReader(open(result.path / "episodes.csv")))
+    assert [int(r["steps"]) for r in rows] == [r["steps"] for r in result.records]
+    # The same run from the command line writes the same episodes.
+    cli("train", "--scene", "scenes/3x1.toml", "--affordances", "oracle", "--episodes", "200",
+        "--seed", "4", "--out", str(tmp_path / "cli"))
+    assert (tmp_path / "cli" / "episodes.csv").read_text() == (result.path / "episodes.csv").read_text()
+
+
+def test_the_best_method_learns_5x1(tmp_path):
+    result = tabletop.train("5x1", out=tmp_path / "best", affordances="oracle", best=True, seed=1)
+    assert result.summary["evaluation"]["returns"]["mean"] >= 0.7
+
+
+def test_a_finished_run_is_not_replaced_without_force(tmp_path):
+    tabletop.train("3x1", out=tmp_path / "r", episodes=5)
+    with pytest.raises(ValueError, match="already holds a run"):
+        tabletop.train("3x1", out=tmp_path / "r", episodes=5)
+    tabletop.train("3x1", out=tmp_path / "r", episodes=6, force=True)
+    with pytest.raises(ValueError, match="nothing to resume"):
+        tabletop.train(out=tmp_path / "r", resume=True)
