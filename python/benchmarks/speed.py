@@ -98,25 +98,31 @@ def vector_env(num_envs: int, calls: int, repeats: int) -> dict:
     return {"num_envs": num_envs, "steps_per_second": rate}
 
 
-def physics(steps: int) -> dict:
+def physics(steps: int, repeats: int) -> dict:
     rng = np.random.default_rng(0)
     actions = [int(a) for a in rng.integers(0, 5, size=steps)]
     env = tabletop.PhysicsEnv("3x1")
-    rust_seconds = _core.time_rollout("3x1", "physics", actions, 0)
-    # The same actions from a Python loop over the same kind of env: its reset seeds differ,
-    # but the scene's placement is fixed, so the episodes are the same.
-    env.reset(seed=0)
-    start = time.perf_counter()
-    for a in actions:
-        _, _, terminated, truncated, _ = env.step(a)
-        if terminated or truncated:
-            env.reset()
-    python_seconds = time.perf_counter() - start
+
+    def from_python() -> float:
+        # The scene's placement is fixed, so every reset starts the same episode as Rust's.
+        env.reset(seed=0)
+        start = time.perf_counter()
+        for a in actions:
+            _, _, terminated, truncated, _ = env.step(a)
+            if terminated or truncated:
+                env.reset()
+        return time.perf_counter() - start
+
+    # Interleaved, best of each: the machine's drift falls on both alike.
+    rust, python = [], []
+    for _ in range(repeats):
+        rust.append(_core.time_rollout("3x1", "physics", actions, 0))
+        python.append(from_python())
     return {
         "steps": steps,
-        "rust_seconds": rust_seconds,
-        "python_seconds": python_seconds,
-        "python_over_rust": python_seconds / rust_seconds,
+        "rust_seconds": min(rust),
+        "python_seconds": min(python),
+        "python_over_rust": min(python) / min(rust),
     }
 
 
@@ -131,7 +137,7 @@ def main() -> None:
     results = {
         "single_env": single_env(args.steps, args.repeats),
         "vector_env": vector_env(256, args.calls, args.repeats),
-        "physics": physics(args.physics_steps),
+        "physics": physics(args.physics_steps, args.repeats),
     }
     if args.json:
         print(json.dumps(results, indent=2))

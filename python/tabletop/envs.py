@@ -16,6 +16,15 @@ ACTIONS = tuple(_core.ACTION_NAMES)
 _SEED_BOUND = 2**63
 
 
+def single_spaces(table: tuple, observation: str) -> tuple[spaces.Space, spaces.Space]:
+    """The action and observation spaces of one env on a table ``(width, height, states,
+    actions, features)``: the paper's state code, or the decoded state as flags."""
+    _, _, states, actions, features = table
+    if observation == "features":
+        return spaces.Discrete(actions), spaces.MultiBinary(features)
+    return spaces.Discrete(actions), spaces.Discrete(states)
+
+
 class _TabletopEnv(gym.Env):
     """The paper's task on one backend. See ``GridEnv`` for the options."""
 
@@ -57,11 +66,8 @@ class _TabletopEnv(gym.Env):
         )
         self.scene = self._core.source
         self.max_episode_steps = max_episode_steps
-        self.action_space = spaces.Discrete(self._core.n_actions)
-        if observation == "features":
-            self.observation_space = spaces.MultiBinary(self._core.n_features)
-        else:
-            self.observation_space = spaces.Discrete(self._core.n_states)
+        self.width, self.height = self._core.table[:2]
+        self.action_space, self.observation_space = single_spaces(self._core.table, observation)
         self._step = self._core.step
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
@@ -86,7 +92,7 @@ class _TabletopEnv(gym.Env):
 
     def render(self):
         if self.render_mode == "ansi":
-            return _picture(self._core.state(), self._core.width, self._core.height)
+            return _picture(self._core.state(), self.width, self.height)
         return None
 
     def close(self):

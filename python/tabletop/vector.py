@@ -11,6 +11,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from tabletop import _core
+from tabletop.envs import single_spaces
 
 _SEED_BOUND = 2**63
 
@@ -46,12 +47,10 @@ class GridVectorEnv(VectorEnv):
         self.num_envs = num_envs
         self.render_mode = None
         self.scene = self._core.source
-        self.single_action_space = spaces.Discrete(self._core.n_actions)
-        self.action_space = spaces.MultiDiscrete(np.full(num_envs, self._core.n_actions))
-        if observation == "features":
-            self.single_observation_space = spaces.MultiBinary(self._core.n_features)
-        else:
-            self.single_observation_space = spaces.Discrete(self._core.n_states)
+        self.single_action_space, self.single_observation_space = single_spaces(
+            self._core.table, observation
+        )
+        self.action_space = spaces.MultiDiscrete(np.full(num_envs, self.single_action_space.n))
         self.observation_space = batch_space(self.single_observation_space, num_envs)
 
     def reset(
@@ -82,7 +81,7 @@ class GridVectorEnv(VectorEnv):
             actions = np.asarray(actions)
             if actions.dtype.kind not in "iu":
                 raise TypeError(
-                    f"actions of dtype {actions.dtype}: expected integers in [0, {self._core.n_actions})"
+                    f"actions of dtype {actions.dtype}: expected integers in [0, {self.single_action_space.n})"
                 )
             actions = actions.astype(np.int64)
         obs, rewards, terminated, truncated, masks = self._core.step(actions.reshape(-1))

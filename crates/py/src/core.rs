@@ -20,6 +20,7 @@ use tabletop_runs::{AnyEnv, BACKENDS};
 
 use crate::errors::{reset_needed, to_py};
 use crate::exclusive::Exclusive;
+use crate::options::{self, Table};
 
 /// A scene by a shipped size (`3x1`) or a scene file's path.
 pub fn load_scene(scene: &str) -> anyhow::Result<LoadedScene> {
@@ -53,19 +54,12 @@ pub fn shipped_scenes() -> (Vec<&'static str>, Vec<&'static str>) {
     )
 }
 
-/// `(width, height, states, actions, features, source)` of a scene, without building a backend.
+/// `((width, height, states, actions, features), source)` of a scene, without building a
+/// backend.
 #[pyfunction]
-pub fn scene_info(scene: &str) -> PyResult<(u32, u32, u64, usize, usize, String)> {
+pub fn scene_info(scene: &str) -> PyResult<(Table, String)> {
     let loaded = load_scene(scene).map_err(to_py)?;
-    let grid = loaded.scene.grid;
-    Ok((
-        grid.width(),
-        grid.height(),
-        grid.state_count(),
-        grid.action_count(),
-        grid.feature_count(),
-        loaded.source,
-    ))
+    Ok((options::table(&loaded.scene.grid), loaded.source))
 }
 
 /// Where an environment's masks come from.
@@ -299,29 +293,14 @@ impl Core {
         observation: &str,
         rerun: Option<&str>,
     ) -> PyResult<Core> {
-        let features = match observation {
-            "discrete" => false,
-            "features" => true,
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "observation `{other}` is unknown: expected discrete (the state code) or features (the decoded state as flags)"
-                )));
-            }
-        };
+        let features = options::features(observation)?;
         if !BACKENDS.contains(&backend) {
             return Err(PyValueError::new_err(format!(
                 "backend `{backend}` is unknown: expected {}",
                 BACKENDS.join(" or ")
             )));
         }
-        let max_steps = u32::try_from(max_steps)
-            .ok()
-            .filter(|&m| m >= 1)
-            .ok_or_else(|| {
-                PyValueError::new_err(format!(
-                    "max_steps {max_steps} is out of range: expected an int ≥ 1"
-                ))
-            })?;
+        let max_steps = options::at_least_one("max_steps", max_steps)?;
         let loaded = load_scene(scene).map_err(to_py)?;
         let grid = loaded.scene.grid;
         let mask_spec =
@@ -376,29 +355,10 @@ impl Core {
         Ok(core)
     }
 
+    /// `(width, height, states, actions, features)`.
     #[getter]
-    fn n_states(&self) -> u64 {
-        self.grid.state_count()
-    }
-
-    #[getter]
-    fn n_actions(&self) -> usize {
-        self.grid.action_count()
-    }
-
-    #[getter]
-    fn n_features(&self) -> usize {
-        self.grid.feature_count()
-    }
-
-    #[getter]
-    fn width(&self) -> u32 {
-        self.grid.width()
-    }
-
-    #[getter]
-    fn height(&self) -> u32 {
-        self.grid.height()
+    fn table(&self) -> Table {
+        options::table(&self.grid)
     }
 
     /// Starts an episode: `seed` draws random placements, `source_seed` (when given) redraws

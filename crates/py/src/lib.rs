@@ -7,6 +7,7 @@
 mod core;
 mod errors;
 mod exclusive;
+mod options;
 mod train;
 mod vector;
 

@@ -13,6 +13,7 @@ use tabletop_grid::{Action, Affordances, Env, Grid, GridEnv, StateCode};
 use crate::core::{MaskSpec, Masks, load_scene};
 use crate::errors::{reset_needed, to_py};
 use crate::exclusive::Exclusive;
+use crate::options::{self, Table};
 
 struct Slot {
     env: GridEnv,
@@ -95,31 +96,9 @@ impl VectorCore {
         oracle_noise: &str,
         observation: &str,
     ) -> PyResult<VectorCore> {
-        let features = match observation {
-            "discrete" => false,
-            "features" => true,
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "observation `{other}` is unknown: expected discrete (the state code) or features (the decoded state as flags)"
-                )));
-            }
-        };
-        let num_envs = usize::try_from(num_envs)
-            .ok()
-            .filter(|&n| n >= 1)
-            .ok_or_else(|| {
-                PyValueError::new_err(format!(
-                    "num_envs {num_envs} is out of range: expected an int ≥ 1"
-                ))
-            })?;
-        let max_steps = u32::try_from(max_steps)
-            .ok()
-            .filter(|&m| m >= 1)
-            .ok_or_else(|| {
-                PyValueError::new_err(format!(
-                    "max_steps {max_steps} is out of range: expected an int ≥ 1"
-                ))
-            })?;
+        let features = options::features(observation)?;
+        let num_envs = options::at_least_one("num_envs", num_envs)? as usize;
+        let max_steps = options::at_least_one("max_steps", max_steps)?;
         let loaded = load_scene(scene).map_err(to_py)?;
         let grid = loaded.scene.grid;
         let mask_spec =
@@ -148,19 +127,10 @@ impl VectorCore {
         self.slots.get_mut().len()
     }
 
+    /// `(width, height, states, actions, features)`.
     #[getter]
-    fn n_states(&self) -> u64 {
-        self.grid.state_count()
-    }
-
-    #[getter]
-    fn n_actions(&self) -> usize {
-        self.grid.action_count()
-    }
-
-    #[getter]
-    fn n_features(&self) -> usize {
-        self.grid.feature_count()
+    fn table(&self) -> Table {
+        options::table(&self.grid)
     }
 
     /// Resets every environment: `seeds[i]` seeds environment i's episodes (placements and,

@@ -1,0 +1,41 @@
+//! The options both environment classes take, checked the same way.
+
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use tabletop_grid::Grid;
+
+/// `observation=`: `discrete` (false) or `features` (true).
+pub fn features(observation: &str) -> PyResult<bool> {
+    match observation {
+        "discrete" => Ok(false),
+        "features" => Ok(true),
+        other => Err(PyValueError::new_err(format!(
+            "observation `{other}` is unknown: expected discrete (the state code) or features (the decoded state as flags)"
+        ))),
+    }
+}
+
+/// A count that must be at least 1, such as `max_steps`.
+pub fn at_least_one(name: &str, value: i64) -> PyResult<u32> {
+    u32::try_from(value)
+        .ok()
+        .filter(|&v| v >= 1)
+        .ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "{name} {value} is out of range: expected an int ≥ 1"
+            ))
+        })
+}
+
+/// `(width, height, states, actions, features)` of a table: what the spaces are built from.
+pub type Table = (u32, u32, u64, usize, usize);
+
+pub fn table(grid: &Grid) -> Table {
+    (
+        grid.width(),
+        grid.height(),
+        grid.state_count(),
+        grid.action_count(),
+        grid.feature_count(),
+    )
+}
