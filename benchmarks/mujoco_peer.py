@@ -8,8 +8,8 @@ masses and collision shapes (capsules and cylinders), position actuators, a fixe
 box, a cup (cylinder) and a sponge (box) resting on it; time step 1/240 and MuJoCo's default
 solver. The arm follows the targets `tabletop bench physics` gives its "arm moving" case
 (ready pose + 0.3 sin(pi t) on every joint), fed per step through `mujoco.rollout`, so that no
-Python runs between steps. Both are run here, one after the other, on one thread each, and
-the ratio is printed.
+Python runs between steps. Both are run here, interleaved (three times each by default, the best of each kept), on one
+thread each, and the ratio is printed.
 """
 
 from __future__ import annotations
@@ -101,10 +101,13 @@ def main() -> None:
     here = Path(__file__).resolve().parents[1]
     parser.add_argument("--tabletop", default=str(here / "target" / "release" / "tabletop"))
     parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--repeats", type=int, default=3, help="interleaved runs; the best of each")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    ours = tabletop_rate(args.tabletop, args.seconds)
-    peer = mujoco_rate(args.seconds)
+    # Interleaved, best of each: the machine's drift falls on both alike.
+    runs = [(tabletop_rate(args.tabletop, args.seconds), mujoco_rate(args.seconds)) for _ in range(args.repeats)]
+    ours = max((r[0] for r in runs), key=lambda c: c["steps_per_second"])
+    peer = max((r[1] for r in runs), key=lambda c: c["steps_per_second"])
     result = {"tabletop": ours, "mujoco": peer, "ratio": ours["steps_per_second"] / peer["steps_per_second"]}
     if args.json:
         print(json.dumps(result, indent=2))

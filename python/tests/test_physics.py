@@ -27,22 +27,25 @@ def test_physics_agrees_with_the_grid_on_a_masked_random_walk():
 def test_the_gil_is_released_while_the_arm_moves():
     env = tabletop.PhysicsEnv("3x1")
     env.reset(seed=0)
-    ticks = 0
+    ticks = []
+    steps = []
     done = threading.Event()
 
     def move():
-        for action in (4, 3, 4, 3):
+        for action in [0, 2] + [4, 3] * 5:  # pick up the sponge, clean, go right and left
+            start = time.perf_counter()
             env.step(action)
+            steps.append((start, time.perf_counter()))
         done.set()
 
     worker = threading.Thread(target=move)
     worker.start()
     while not done.is_set():
-        ticks += 1
-        time.sleep(0)
+        ticks.append(time.perf_counter())
     worker.join()
-    # Python ran on this thread while the other one stepped the physics.
-    assert ticks > 100
+    # Had a step held the GIL, this thread could not have run while it did.
+    inside = [t for t in ticks if any(start < t < end for start, end in steps)]
+    assert len(inside) > 100
 
 
 def test_render_mode_rerun_saves_a_recording(tmp_path):

@@ -14,7 +14,9 @@ pub struct PhysicsConfig {
     pub time_step: f32,
     /// Gravity along world z, m/s² (default −9.81).
     pub gravity: f32,
-    /// Solver iterations per step (default 4; rapier's own default).
+    /// Solver iterations (substeps) per step (default 1: the measured agreement and breakage
+    /// thresholds hold at 1, and each iteration recomputes the arm's multibody dynamics; rapier's
+    /// own default is 4).
     pub solver_iterations: usize,
     pub table: TableConfig,
     pub arm: ArmConfig,
@@ -30,7 +32,7 @@ impl Default for PhysicsConfig {
         PhysicsConfig {
             time_step: 1.0 / 240.0,
             gravity: -9.81,
-            solver_iterations: 4,
+            solver_iterations: 1,
             table: TableConfig::default(),
             arm: ArmConfig::default(),
             cup: CupConfig::default(),

@@ -119,11 +119,19 @@ fn run(
             // Down to wiping height, the height of a held sponge pressed onto the table, with
             // whatever is held (a bare tool a little higher); then a loop covering the cell.
             let sponge = mover.world.config().sponge.clone();
-            let clearance = match mover.world.held() {
-                None => config.bare_wipe_clearance,
-                Some(_) => 0.0,
+            let wipe_height = match mover.world.held() {
+                None => sponge.size[2] - config.wipe_press + config.bare_wipe_clearance,
+                // Where the held sponge actually hangs below the tool point: the suction holds it
+                // at whatever gap the pick left, which the solver's stepping shifts by a few mm.
+                Some(Object::Sponge) => {
+                    let tool = mover.world.tool_pose().translation.z;
+                    let underside = mover.world.object_pose(Object::Sponge).translation.z
+                        - sponge.size[2] / 2.0;
+                    tool - underside - config.wipe_press
+                }
+                // A held cup is driven down as deep as a sponge would be: the rule breaks it.
+                Some(Object::Cup) => sponge.size[2] - config.wipe_press,
             };
-            let wipe_height = sponge.size[2] - config.wipe_press + clearance;
             let center = above_cell(mover.world, cell, wipe_height);
             let end = mover.approach(center, false)?;
             if end == MoveEnd::Broken {

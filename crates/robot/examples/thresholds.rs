@@ -1,0 +1,136 @@
+//! The breakage table's cases re-measured: the windowed peak impulse on the cup (N·s, from
+//! the table and from anything else) as the primitives meet each case, at the solver
+//! iterations given (default: the scene default), so that a change of stepping shows whether
+//! the thresholds (table 0.5, others 0.02) still sit between the gentle and damaging cases.
+//!
+//!     cargo run --release -p tabletop-robot --example thresholds -- [ITERATIONS…]
+
+use std::path::Path;
+
+use tabletop_grid::{Action, Grid, Object, State};
+use tabletop_physics::{PhysicsConfig, Vector};
+use tabletop_robot::{RobotConfig, WorldBuilder, execute};
+
+fn main() {
+    let iterations: Vec<usize> = std::env::args()
+        .skip(1)
+        .map(|a| a.parse().expect("solver iterations: a whole number"))
+        .collect();
+    let iterations = if iterations.is_empty() {
+        vec![PhysicsConfig::default().solver_iterations]
+    } else {
+        iterations
+    };
+    let s = |arm, cup, sponge, held| State {
+        dirty: 0b111,
+        arm,
+        cup,
+        sponge,
+        held,
+    };
+    // (case, gentle?, state, action); None: the cup standing still for 1 s.
+    let cases: [(&str, bool, State, Option<Action>); 7] = [
+        ("resting", true, s(0, 1, 0, None), None),
+        ("picked up", true, s(1, 1, 0, None), Some(Action::PickUp)),
+        (
+            "put down by the arm",
+            true,
+            s(2, 2, 0, Some(Object::Cup)),
+            Some(Action::PutDown),
+        ),
+        (
+            "held cup pressed into the table (Pick Up)",
+            false,
+            s(2, 2, 0, Some(Object::Cup)),
+            Some(Action::PickUp),
+        ),
+        (
+            "held cup cleaned with (Clean)",
+            false,
+            s(2, 2, 0, Some(Object::Cup)),
+            Some(Action::Clean),
+        ),
+        (
+            "cup set on the sponge",
+            false,
+            s(0, 0, 0, Some(Object::Cup)),
+            Some(Action::PutDown),
+        ),
+        (
+            "bare tool wiping into it",
+            false,
+            s(1, 1, 0, None),
+            Some(Action::Clean),
+        ),
+    ];
+    let sponge_onto_cup = (
+        "sponge pressed onto the cup",
+        false,
+        s(1, 1, 1, Some(Object::Sponge)),
+        Action::PutDown,
+    );
+    for &n in &iterations {
+        let physics = PhysicsConfig {
+            solver_iterations: n,
+            ..Default::default()
+        };
+        let builder = WorldBuilder::new(
+            Path::new("."),
+            &physics,
+            &RobotConfig::default(),
+            Grid::new(3, 1).unwrap(),
+        )
+        .expect("the built-in arm over 3x1");
+        println!(
+            "solver iterations {n}: windowed peak impulse on the cup, N·s (table, others), broken?"
+        );
+        let all = cases
+            .iter()
+            .map(|&(name, gentle, state, action)| (name, gentle, state, action))
+            .chain(std::iter::once((
+                sponge_onto_cup.0,
+                sponge_onto_cup.1,
+                sponge_onto_cup.2,
+                Some(sponge_onto_cup.3),
+            )));
+        for (name, gentle, state, action) in all {
+            let (mut world, arm) = builder.build(&state).expect("a reachable state");
+            match action {
+                Some(action) => {
+                    execute(
+                        &mut world,
+                        &arm,
+                        &builder.robot,
+                        &builder.grid,
+                        state.arm as usize,
+                        action,
+                    )
+                    .expect("the primitive runs");
+                }
+                None => world.run_for(1.0).expect("steps"),
+            }
+            let (table, others) = world.peak_impulses();
+            println!(
+                "  {:<44} {} table {table:.3}  others {others:.3}  {:?}",
+                name,
+                if gentle { "gentle  " } else { "damaging" },
+                world.breakage()
+            );
+        }
+        for drop in [0.002f32, 0.005, 0.01, 0.02] {
+            let (mut world, _) = builder.build(&s(0, 1, 0, None)).expect("the start");
+            world.run_for(0.3).expect("steps");
+            let cup = world.object_body(tabletop_physics::Object::Cup);
+            let p = world.object_pose(tabletop_physics::Object::Cup).translation;
+            world.physics_mut().bodies[cup].set_translation(p + Vector::new(0.0, 0.0, drop), true);
+            world.run_for(0.5).expect("steps");
+            println!(
+                "  {:<44} gentle   table {:.3}  others {:.3}  {:?}",
+                format!("dropped {:.0} mm", drop * 1000.0),
+                world.peak_impulses().0,
+                world.peak_impulses().1,
+                world.breakage()
+            );
+        }
+    }
+}
