@@ -103,14 +103,92 @@ pub struct ArmConfig {
     pub default_max_force: f32,
     /// Joint angles, rad, of the pose the arm starts from and that inverse kinematics tries
     /// after the current joints (default: the shipped arm elbow up, the tool pointing down
-    /// 0.15 m above (0.45, 0, 0)). One value per driven joint.
+    /// 0.15 m above (0.45, 0, 0); for another arm, worked out from inverse kinematics to the
+    /// grid's centre at hover height). One value per driven joint.
+    #[serde(default)]
     pub ready_pose: Vec<f64>,
     /// Per driven joint, the range `[lower, upper]` (rad) that inverse-kinematics solutions
     /// keep to, inside the URDF's limits: it keeps the arm in one posture over the table
     /// (default for the shipped arm: facing the table, elbow up, the hand not tilted sideways
-    /// by more than 60°).
+    /// by more than 60°; for another arm, worked out with the ready pose so that every cell
+    /// stays reachable).
+    #[serde(default)]
     pub posture: Vec<[f64; 2]>,
+    /// A suction tool mounted on a link of the URDF, for a stock description that has none:
+    /// it then replaces `tool_link` and `suction_link`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tool: Option<ToolConfig>,
 }
+
+/// The shipped arm's ready pose: elbow up, the tool pointing down 0.15 m above (0.45, 0, 0).
+pub const SHIPPED_READY_POSE: [f64; 6] = [0.0, 0.286_065, 1.846_446, 1.009_082, 0.0, 0.0];
+/// The shipped arm's posture: facing the table, elbow up, the hand not tilted sideways by more
+/// than 60°.
+pub const SHIPPED_POSTURE: [[f64; 2]; 6] = [
+    [-FRAC_PI_2, FRAC_PI_2],
+    [-FRAC_PI_2, FRAC_PI_2],
+    [0.0, 2.8],
+    [-PI, PI],
+    [-FRAC_PI_3, FRAC_PI_3],
+    [-PI, PI],
+];
+
+impl ArmConfig {
+    /// The shipped arm (no other URDF, no mounted tool).
+    pub fn is_shipped(&self) -> bool {
+        self.urdf.is_none() && self.tool.is_none()
+    }
+
+    /// Fills a ready pose and posture the scene left out, for the shipped arm, with its own;
+    /// another arm's stay empty, to be worked out from its kinematics.
+    pub fn fill_shipped(&mut self) {
+        if self.is_shipped() {
+            if self.ready_pose.is_empty() {
+                self.ready_pose = SHIPPED_READY_POSE.to_vec();
+            }
+            if self.posture.is_empty() {
+                self.posture = SHIPPED_POSTURE.to_vec();
+            }
+        }
+    }
+}
+
+/// `[physics.arm.tool]`: a suction pad (a cylinder along its own z) fixed to a flange link, its
+/// far face the tool point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ToolConfig {
+    /// The link the tool is mounted on (its flange), such as `panda_link8` or `tool0`.
+    pub flange: String,
+    /// Where the pad's back face sits in the flange's frame, m (default: the flange origin).
+    pub offset: [f32; 3],
+    /// The pad's orientation in the flange's frame, roll, pitch, yaw in radians (default 0:
+    /// the pad points along the flange's z, as ROS's `tool0` convention has it).
+    pub rpy: [f32; 3],
+    /// Pad radius, m (default 0.02).
+    pub pad_radius: f32,
+    /// Pad length, m (default 0.04).
+    pub pad_length: f32,
+    /// Pad mass, kg (default 0.1).
+    pub pad_mass: f32,
+}
+
+impl Default for ToolConfig {
+    fn default() -> Self {
+        ToolConfig {
+            flange: String::new(),
+            offset: [0.0; 3],
+            rpy: [0.0; 3],
+            pad_radius: 0.02,
+            pad_length: 0.04,
+            pad_mass: 0.1,
+        }
+    }
+}
+
+/// The links a mounted tool adds: the pad, and its face (the tool point).
+pub const TOOL_PAD_LINK: &str = "tabletop_suction_pad";
+pub const TOOL_POINT_LINK: &str = "tabletop_tool_point";
 
 impl Default for ArmConfig {
     fn default() -> Self {
@@ -123,16 +201,23 @@ impl Default for ArmConfig {
             motor_stiffness: 1.0e5,
             motor_damping: 632.0,
             default_max_force: 150.0,
-            ready_pose: vec![0.0, 0.286_065, 1.846_446, 1.009_082, 0.0, 0.0],
-            posture: vec![
-                [-FRAC_PI_2, FRAC_PI_2],
-                [-FRAC_PI_2, FRAC_PI_2],
-                [0.0, 2.8],
-                [-PI, PI],
-                [-FRAC_PI_3, FRAC_PI_3],
-                [-PI, PI],
-            ],
+            ready_pose: SHIPPED_READY_POSE.to_vec(),
+            posture: SHIPPED_POSTURE.to_vec(),
+            tool: None,
         }
+    }
+}
+
+impl PhysicsConfig {
+    /// The config with a mounted tool's links as the tool and suction links (unchanged without
+    /// a tool): what the world and the kinematics use.
+    pub fn with_tool_links(&self) -> PhysicsConfig {
+        let mut config = self.clone();
+        if config.arm.tool.is_some() {
+            config.arm.tool_link = TOOL_POINT_LINK.into();
+            config.arm.suction_link = TOOL_PAD_LINK.into();
+        }
+        config
     }
 }
 
@@ -309,6 +394,53 @@ impl PhysicsConfig {
         for (field, value) in unit {
             if !(0.0..=1.0).contains(&value) {
                 return Err(format!("{field} = {value}: expected a number in [0, 1]"));
+            }
+        }
+        if let Some(tool) = &self.arm.tool {
+            let plain = ArmConfig::default();
+            let links = [
+                (TOOL_POINT_LINK, plain.tool_link.as_str()),
+                (TOOL_PAD_LINK, plain.suction_link.as_str()),
+            ];
+            let named = [&self.arm.tool_link, &self.arm.suction_link];
+            if named
+                .iter()
+                .zip(links)
+                .any(|(n, (mounted, default))| n.as_str() != mounted && n.as_str() != default)
+            {
+                return Err(
+                    "physics.arm.tool mounts its own pad and tool point: leave physics.arm.tool_link and suction_link out".into(),
+                );
+            }
+            if tool.flange.is_empty() {
+                return Err(
+                    "physics.arm.tool.flange is missing: name the URDF link the tool is mounted on (its flange)".into(),
+                );
+            }
+            for (i, v) in tool.offset.iter().enumerate() {
+                if !(v.is_finite() && v.abs() <= 0.5) {
+                    return Err(format!(
+                        "physics.arm.tool.offset[{i}] = {v}: expected metres in [-0.5, 0.5]"
+                    ));
+                }
+            }
+            for (i, v) in tool.rpy.iter().enumerate() {
+                if !(v.is_finite() && v.abs() <= 2.0 * std::f32::consts::PI) {
+                    return Err(format!(
+                        "physics.arm.tool.rpy[{i}] = {v}: expected radians in [-2π, 2π]"
+                    ));
+                }
+            }
+            for (field, v, max) in [
+                ("pad_radius", tool.pad_radius, 0.1),
+                ("pad_length", tool.pad_length, 0.3),
+                ("pad_mass", tool.pad_mass, 5.0),
+            ] {
+                if !(v.is_finite() && v > 0.0 && v <= max) {
+                    return Err(format!(
+                        "physics.arm.tool.{field} = {v}: expected a number in (0, {max}]"
+                    ));
+                }
             }
         }
         if !(1..=64).contains(&self.solver_iterations) {

@@ -14,7 +14,7 @@ pub use arm::{Arm, ArmJoint, ArmModel, BUILTIN_URDF};
 pub use breakage::Breakage;
 pub use config::{
     ArmConfig, BreakageConfig, CupConfig, DirtConfig, PhysicsConfig, SpongeConfig, SuctionConfig,
-    TableConfig,
+    TOOL_PAD_LINK, TOOL_POINT_LINK, TableConfig, ToolConfig,
 };
 pub use dirt::Dirt;
 pub use error::PhysicsError;

@@ -210,7 +210,9 @@ impl World {
             step_hook: None,
         };
         let ready: Vec<Real> = config.arm.ready_pose.iter().map(|&q| q as Real).collect();
-        world.set_arm_positions(&ready);
+        if !ready.is_empty() {
+            world.set_arm_positions(&ready);
+        }
         world.place_on_cell(Object::Cup, cup_cell);
         world.place_on_cell(Object::Sponge, sponge_cell);
         Ok(world)

@@ -100,6 +100,16 @@ impl ArmKinematics {
         Ok(self.to_physics_order(&q))
     }
 
+    /// The lowest joint origin above the base at joints `q` (physics order), leaving out the
+    /// wrist's last `wrist` joints, which sit near the tool by design.
+    pub fn lowest_joint(&self, q: &[f64], wrist: usize) -> f64 {
+        let heights = self.kinematics.joint_heights(&self.to_chain_order(q));
+        let upper = heights.len().saturating_sub(wrist);
+        heights[1.min(upper)..upper]
+            .iter()
+            .fold(f64::INFINITY, |low, &z| low.min(z))
+    }
+
     /// The tool point in the world at joints `q` (physics order).
     pub fn tool_position(&self, q: &[f64]) -> Vector {
         let p = self.kinematics.forward(&self.to_chain_order(q)).position;

@@ -46,8 +46,18 @@ pub fn check_reach(
     arm: &ArmKinematics,
     robot: &RobotConfig,
 ) -> Result<(), BuildError> {
+    let ready: Vec<f64> = world.arm().targets().iter().map(|&q| q as f64).collect();
+    check_reach_from(world, arm, robot, ready)
+}
+
+/// [`check_reach`] from the joints `seed`.
+pub fn check_reach_from(
+    world: &World,
+    arm: &ArmKinematics,
+    robot: &RobotConfig,
+    mut seed: Vec<f64>,
+) -> Result<(), BuildError> {
     let layout = world.layout();
-    let mut seed: Vec<f64> = world.arm().targets().iter().map(|&q| q as f64).collect();
     for cell in 0..layout.cells() {
         for (what, height) in [("hover", robot.hover_height), ("table", 0.0)] {
             let target = above_cell(world, cell, height);
@@ -98,6 +108,9 @@ impl WorldBuilder {
         physics
             .validate()
             .map_err(|e| BuildError::Physics(PhysicsError::Config(e)))?;
+        // A mounted tool's links stand in for the tool and suction links from here on.
+        let mut physics = physics.with_tool_links();
+        physics.arm.fill_shipped();
         let model = ArmModel::for_config(&physics.arm, scene_dir).map_err(|e| {
             match (&physics.arm.urdf, e) {
                 (
@@ -113,6 +126,16 @@ impl WorldBuilder {
                 (_, e) => BuildError::Physics(e),
             }
         })?;
+        if physics.arm.ready_pose.is_empty() || physics.arm.posture.is_empty() {
+            let (ready, posture) = crate::ready::work_out(&model, &physics, robot, grid)?;
+            if physics.arm.ready_pose.is_empty() {
+                physics.arm.ready_pose = ready;
+            }
+            if physics.arm.posture.is_empty() {
+                physics.arm.posture = posture;
+            }
+        }
+        let physics = &physics;
         let builder = WorldBuilder {
             physics: physics.clone(),
             robot: robot.clone(),

@@ -309,6 +309,17 @@ impl Kinematics {
         pose_of(&chain.end_transform())
     }
 
+    /// The height (base frame z) of each joint's origin at joints `q`, root first.
+    pub fn joint_heights(&self, q: &[f64]) -> Vec<f64> {
+        let chain = self.chain();
+        chain.set_joint_positions_unchecked(q);
+        chain
+            .update_transforms()
+            .iter()
+            .map(|t| t.translation.vector.z)
+            .collect()
+    }
+
     /// Joint values within the limits that put the tool at `target`, starting from `seed`
     /// (usually the current joints), with this chain's [`JacobianSolver`].
     pub fn solve(&self, target: &ToolTarget, seed: &[f64]) -> Result<Vec<f64>, IkError> {

@@ -33,6 +33,7 @@ mod env;
 mod kinematics;
 mod motion;
 mod primitives;
+mod ready;
 
 pub use agreement::{Agreement, Observed, Tally, Trial, trial, trials};
 pub use arm::ArmKinematics;

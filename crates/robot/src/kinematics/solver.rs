@@ -109,10 +109,13 @@ impl Default for JacobianSolver {
 
 impl JacobianSolver {
     /// The defaults with an arm's ready pose (tried after the seed) and posture ranges, as a
-    /// scene's `[physics.arm]` gives them.
+    /// scene's `[physics.arm]` gives them (either empty: none).
     pub fn for_arm(ready_pose: &[f64], posture: &[[f64; 2]]) -> Self {
         Self {
-            ready_poses: vec![ready_pose.to_vec()],
+            ready_poses: [ready_pose.to_vec()]
+                .into_iter()
+                .filter(|p| !p.is_empty())
+                .collect(),
             posture: posture
                 .iter()
                 .map(|&[lo, hi]| JointLimits::new(lo, hi))
