@@ -485,7 +485,8 @@ fn bad_physics_in_a_scene_is_refused_naming_the_file_and_the_field() {
         ),
         (
             scene("far.toml", "[physics.table]\ngrid_center = [1.5, 0.0]\n"),
-            "physics.table.grid_center",
+            // The error names a centre found by search from which every cell is reachable.
+            "physics.table.grid_center = [0.775, 0.000] reaches every cell",
         ),
         (
             scene("unknown.toml", "[physics.cup]\ncolour = \"red\"\n"),

@@ -71,7 +71,7 @@ struct Curves {
 impl Curves {
     fn create(path: &Path, epsilon: f64) -> Result<Curves> {
         let file = crate::output::TempFile::new(path);
-        let recorder = tabletop_record::Recorder::save(file.temp(), 30.0)
+        let recorder = tabletop_record::Recorder::save_curves(file.temp())
             .map_err(|e| anyhow!("--rerun {}: {e}", path.display()))?;
         Ok(Curves {
             recorder,

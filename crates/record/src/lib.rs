@@ -19,6 +19,9 @@ mod scene;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 
+use rerun::blueprint::{
+    Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
+};
 use rerun::{RecordingStream, RecordingStreamBuilder};
 use tabletop_physics::{ArmModel, Object, StepHook, World};
 use thiserror::Error;
@@ -86,13 +89,19 @@ impl Recorder {
 
     /// A recording written to `path` (`.rrd`), `rate_hz` frames per simulated second.
     pub fn save(path: &Path, rate_hz: f64) -> Result<Recorder, RecordError> {
-        let stream = RecordingStreamBuilder::new("tabletop").save(path)?;
+        let stream = builder(arm_layout()).save(path)?;
         Ok(Recorder::with_stream(stream, rate_hz))
+    }
+
+    /// A recording of training curves only, written to `path`.
+    pub fn save_curves(path: &Path) -> Result<Recorder, RecordError> {
+        let stream = builder(curves_layout()).save(path)?;
+        Ok(Recorder::with_stream(stream, 30.0))
     }
 
     /// A recording streamed to a running viewer (rerun's default address when `url` is None).
     pub fn connect(url: Option<&str>, rate_hz: f64) -> Result<Recorder, RecordError> {
-        let builder = RecordingStreamBuilder::new("tabletop");
+        let builder = builder(arm_layout());
         let stream = match url {
             Some(url) => builder.connect_grpc_opts(url.to_string())?,
             None => builder.connect_grpc()?,
@@ -102,7 +111,7 @@ impl Recorder {
 
     /// A recording streamed to a viewer started for it (the `rerun` executable on the PATH).
     pub fn spawn(rate_hz: f64) -> Result<Recorder, RecordError> {
-        let stream = RecordingStreamBuilder::new("tabletop").spawn()?;
+        let stream = builder(arm_layout()).spawn()?;
         Ok(Recorder::with_stream(stream, rate_hz))
     }
 
@@ -244,6 +253,39 @@ impl Recorder {
 }
 
 /// The object's entity path.
+fn builder(layout: Blueprint) -> RecordingStreamBuilder {
+    RecordingStreamBuilder::new("tabletop").with_default_blueprint(layout)
+}
+
+/// The default layout of a recording of the arm: the 3D view first and three times as wide as
+/// the column beside it, which holds the grid's plots and the step log (the viewer's own
+/// layout would give every entity group an equal tile).
+pub fn arm_layout() -> Blueprint {
+    Blueprint::new(
+        Horizontal::new([
+            Spatial3DView::new("arm").with_origin("/world").into(),
+            Vertical::new([
+                TimeSeriesView::new("return, reward, Q")
+                    .with_origin("/grid")
+                    .into(),
+                TimeSeriesView::new("training")
+                    .with_origin("/training")
+                    .into(),
+                TextLogView::new("steps").with_origin("/grid/log").into(),
+            ])
+            .into(),
+        ])
+        .with_column_shares([3.0, 1.0]),
+    )
+}
+
+/// The default layout of a recording of training curves.
+pub fn curves_layout() -> Blueprint {
+    Blueprint::new(Vertical::new([TimeSeriesView::new("training")
+        .with_origin("/training")
+        .into()]))
+}
+
 pub fn object_path(object: Object) -> &'static str {
     match object {
         Object::Cup => "world/cup",

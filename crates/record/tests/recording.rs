@@ -221,3 +221,37 @@ fn tempfile_dir() -> std::path::PathBuf {
 
 #[allow(dead_code)]
 fn unused(_: Grid) {}
+
+#[test]
+fn a_recording_opens_on_the_arm_first_and_large() {
+    let dir = tempfile_dir();
+    let path = dir.join("layout.rrd");
+    play(&[Action::GoRight], Some(&path));
+    let file = std::fs::File::open(&path).unwrap();
+    let messages: Vec<LogMsg> = DecoderApp::decode_eager(BufReader::new(file))
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    // The file carries a default blueprint: the viewer lays the recording out with it.
+    let stores: Vec<rerun::StoreKind> = messages
+        .iter()
+        .filter_map(|m| match m {
+            LogMsg::SetStoreInfo(info) => Some(info.info.store_id.kind()),
+            _ => None,
+        })
+        .collect();
+    assert!(stores.contains(&rerun::StoreKind::Blueprint), "{stores:?}");
+    let blueprint: Vec<String> = messages
+        .iter()
+        .filter_map(|m| match m {
+            LogMsg::ArrowMsg(store, arrow) if store.kind() == rerun::StoreKind::Blueprint => {
+                Some(format!("{}", Chunk::from_arrow_msg(arrow).unwrap()))
+            }
+            _ => None,
+        })
+        .collect();
+    let text = blueprint.join("\n");
+    for needle in ["3D", "TimeSeries", "TextLog", "/world"] {
+        assert!(text.contains(needle), "no {needle} in the blueprint");
+    }
+}

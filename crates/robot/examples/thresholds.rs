@@ -29,7 +29,7 @@ fn main() {
         held,
     };
     // (case, gentle?, state, action); None: the cup standing still for 1 s.
-    let cases: [(&str, bool, State, Option<Action>); 7] = [
+    let cases: [(&str, bool, State, Option<Action>); 8] = [
         ("resting", true, s(0, 1, 0, None), None),
         ("picked up", true, s(1, 1, 0, None), Some(Action::PickUp)),
         (
@@ -62,13 +62,13 @@ fn main() {
             s(1, 1, 0, None),
             Some(Action::Clean),
         ),
+        (
+            "sponge pressed onto the cup",
+            false,
+            s(1, 1, 1, Some(Object::Sponge)),
+            Some(Action::PutDown),
+        ),
     ];
-    let sponge_onto_cup = (
-        "sponge pressed onto the cup",
-        false,
-        s(1, 1, 1, Some(Object::Sponge)),
-        Action::PutDown,
-    );
     for &n in &iterations {
         let physics = PhysicsConfig {
             solver_iterations: n,
@@ -84,16 +84,7 @@ fn main() {
         println!(
             "solver iterations {n}: windowed peak impulse on the cup, N·s (table, others), broken?"
         );
-        let all = cases
-            .iter()
-            .map(|&(name, gentle, state, action)| (name, gentle, state, action))
-            .chain(std::iter::once((
-                sponge_onto_cup.0,
-                sponge_onto_cup.1,
-                sponge_onto_cup.2,
-                Some(sponge_onto_cup.3),
-            )));
-        for (name, gentle, state, action) in all {
+        for &(name, gentle, state, action) in &cases {
             let (mut world, arm) = builder.build(&state).expect("a reachable state");
             match action {
                 Some(action) => {

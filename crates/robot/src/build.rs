@@ -76,6 +76,59 @@ pub fn check_reach_from(
     Ok(())
 }
 
+/// A `physics.table.grid_center` (and a smaller `cell_size`, when no centre will do) from which
+/// the arm reaches every cell: the nearest to the scene's on a 2.5 cm lattice, then on smaller
+/// cells; `None` when none within 1 m of the base works.
+fn reachable_placement(builder: &WorldBuilder) -> Option<String> {
+    let table = &builder.physics.table;
+    let (w, h) = (
+        builder.grid.width() as usize,
+        builder.grid.height() as usize,
+    );
+    let [cx, cy] = table.grid_center;
+    let mut centres: Vec<[f32; 2]> = (-40..=40)
+        .flat_map(|i| (-40..=40).map(move |j| [i as f32 * 0.025, j as f32 * 0.025]))
+        .filter(|[x, y]| x * x + y * y <= 1.0 && *x > 0.0)
+        .collect();
+    // Nearest first; ties in a fixed order, so the suggestion is always the same.
+    centres.sort_by(|a, b| {
+        let d = |p: &[f32; 2]| (p[0] - cx).powi(2) + (p[1] - cy).powi(2);
+        d(a).total_cmp(&d(b))
+            .then(a[0].total_cmp(&b[0]))
+            .then(a[1].total_cmp(&b[1]))
+    });
+    let fits = |physics: &PhysicsConfig| {
+        let world = World::new(physics, w, h, &builder.model, 0, 1).ok()?;
+        let arm = ArmKinematics::new(&builder.model, physics, &world).ok()?;
+        check_reach(&world, &arm, &builder.robot).ok()
+    };
+    for scale in [1.0f32, 0.9, 0.8, 0.7] {
+        let mut physics = builder.physics.clone();
+        physics.table.cell_size = table.cell_size * scale;
+        if physics.validate().is_err() {
+            break;
+        }
+        for &centre in &centres {
+            physics.table.grid_center = centre;
+            if fits(&physics).is_some() {
+                let place = format!(
+                    "physics.table.grid_center = [{:.3}, {:.3}]",
+                    centre[0], centre[1]
+                );
+                return Some(if scale == 1.0 {
+                    place
+                } else {
+                    format!(
+                        "{place} with physics.table.cell_size = {:.3}",
+                        physics.table.cell_size
+                    )
+                });
+            }
+        }
+    }
+    None
+}
+
 /// Everything needed to build worlds for one scene.
 #[derive(Clone, Debug)]
 pub struct WorldBuilder {
@@ -145,7 +198,12 @@ impl WorldBuilder {
         let (w, h) = (grid.width() as usize, grid.height() as usize);
         let world = World::new(physics, w, h, &builder.model, 0, 1)?;
         let arm = ArmKinematics::new(&builder.model, physics, &world)?;
-        check_reach(&world, &arm, robot)?;
+        if let Err(unreachable) = check_reach(&world, &arm, robot) {
+            return Err(match reachable_placement(&builder) {
+                Some(fix) => BuildError::State(format!("{unreachable}; {fix} reaches every cell")),
+                None => unreachable,
+            });
+        }
         Ok(builder)
     }
 
