@@ -130,7 +130,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=300_000, help="steps per single-env loop")
     parser.add_argument("--calls", type=int, default=4_000, help="vector env calls")
-    parser.add_argument("--physics-steps", type=int, default=200)
+    parser.add_argument("--physics-steps", type=int, default=300)
     parser.add_argument("--repeats", type=int, default=3, help="best of this many")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
