@@ -11,7 +11,9 @@ use rayon::prelude::*;
 use tabletop_grid::GridEnv;
 use tabletop_learn::{Method, RunSpec};
 use tabletop_models::{Dataset, ModelKind, TrainConfig, TrainReport, evaluate};
-use tabletop_report::{LearnedModel, LearnedModels, ReproduceConfig, reproduce};
+use tabletop_report::{
+    LearnedModel, LearnedModels, ReproduceConfig, RunDigest, assemble, run_digests, shard_runs,
+};
 
 use crate::cmd::affordances::{read_model, save_model};
 use crate::cmd::dataset::Rows;
@@ -74,6 +76,63 @@ pub struct ReproduceArgs {
     /// Replace a report already in --out.
     #[arg(long)]
     force: bool,
+    /// Run only shard I of N (`--shard 2/4`): its share of the runs, balanced by expected
+    /// cost, each written to --out/runs; `--merge` then makes the report. Runs already in
+    /// --out/runs are not run again.
+    #[arg(long, value_parser = parse_shard)]
+    shard: Option<(usize, usize)>,
+    /// Make the report from the runs that shards wrote in these folders (comma separated):
+    /// their runs are gathered into --out/runs, and none is run here.
+    #[arg(long, value_delimiter = ',')]
+    merge: Vec<PathBuf>,
+    /// Take the learned models from this folder (a sweep's, trained once before the shards
+    /// start) instead of --out/models; a missing or stale model is then an error, not trained.
+    #[arg(long)]
+    models: Option<PathBuf>,
+    /// Train (or check) the learned models into --out/models and stop: the step before a
+    /// sharded sweep fans out, so that every shard takes the same models (`--models`).
+    #[arg(long, conflicts_with_all = ["shard", "merge", "models"])]
+    only_models: bool,
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("`{s}`: expected I/N with 1 ≤ I ≤ N, such as 2/4");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n) = (
+        i.parse::<usize>().map_err(|_| bad())?,
+        n.parse::<usize>().map_err(|_| bad())?,
+    );
+    if i == 0 || i > n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+/// `runs/NNNNN.json`: one finished run of a sweep, keyed by the sweep's configuration.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct RunFile {
+    /// CRC-32 of the sweep's configuration (as report.json gives it) and the run's place in it.
+    key: String,
+    digest: RunDigest,
+}
+
+fn run_key(config_crc: u32, index: usize, spec: &RunSpec, size: &str) -> String {
+    format!(
+        "{config_crc:08x}/{index}/{size}/{}/seed {}",
+        spec.method.label(),
+        spec.seed
+    )
+}
+
+fn run_path(dir: &std::path::Path, index: usize) -> PathBuf {
+    dir.join("runs").join(format!("{index:05}.json"))
+}
+
+/// The run in `dir` at `index`, if it is there and belongs to this sweep.
+fn read_run(dir: &std::path::Path, index: usize, key: &str) -> Option<RunDigest> {
+    let text = std::fs::read_to_string(run_path(dir, index)).ok()?;
+    let file: RunFile = serde_json::from_str(&text).ok()?;
+    (file.key == key).then_some(file.digest)
 }
 
 pub fn run(args: ReproduceArgs) -> Result<()> {
@@ -130,6 +189,18 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         builder.build().context("cannot start the worker threads")?
     };
     config.learned = pool.install(|| learn_models(&args, &config, &kinds))?;
+    if args.only_models {
+        let count: usize = config
+            .learned
+            .iter()
+            .map(|l| l.models.iter().flatten().count())
+            .sum();
+        outln!(
+            "{count} learned models in {}",
+            args.out.join("models").display()
+        );
+        return Ok(());
+    }
     // Each physics scene is checked (its arm loaded, every cell within reach) once, up front.
     let builders = match args.backend.as_str() {
         "physics" => loaded
@@ -154,13 +225,94 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
     };
 
     let started = Instant::now();
-    let runs = config.specs().len();
-    let progress = bar(runs as u64, "runs");
-    let report = pool.install(|| reproduce(&config, make_env, &|| progress.inc(1)));
-    progress.finish_and_clear();
-    let seconds = started.elapsed().as_secs_f64();
-
+    let specs = config.specs();
+    let runs = specs.len();
+    let config_crc = crc32fast::hash(serde_json::to_string(&config)?.as_bytes());
+    let size_of = |spec: &RunSpec| {
+        let at = config.scenes.iter().position(|(_, s)| *s == spec.scene);
+        config.scenes[at.expect("a scene of the config")].0.clone()
+    };
+    let keys: Vec<String> = specs
+        .iter()
+        .enumerate()
+        .map(|(i, spec)| run_key(config_crc, i, spec, &size_of(spec)))
+        .collect();
+    std::fs::create_dir_all(args.out.join("runs"))
+        .with_context(|| format!("cannot create {}", args.out.join("runs").display()))?;
+    // A shard's folders feed a merge: their runs are gathered here first.
+    for dir in &args.merge {
+        for (i, key) in keys.iter().enumerate() {
+            if read_run(&args.out, i, key).is_none()
+                && let Some(digest) = read_run(dir, i, key)
+            {
+                write_run(&args.out, i, key, &digest)?;
+            }
+        }
+    }
+    let share: Vec<usize> = match args.shard {
+        Some((i, n)) => shard_runs(&config, i, n),
+        None => (0..runs).collect(),
+    };
+    let mut digests: Vec<Option<RunDigest>> = keys
+        .iter()
+        .enumerate()
+        .map(|(i, key)| read_run(&args.out, i, key))
+        .collect();
+    let todo: Vec<usize> = share
+        .iter()
+        .copied()
+        .filter(|&i| digests[i].is_none())
+        .collect();
+    if !args.merge.is_empty() && !todo.is_empty() {
+        anyhow::bail!(
+            "--merge: {} of the {runs} runs are in none of {} (the first: run {}, {}): run the shards that hold them first, with the same options",
+            todo.len(),
+            args.merge
+                .iter()
+                .map(|d| d.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            todo[0],
+            keys[todo[0]].split_once('/').map_or("", |(_, rest)| rest)
+        );
+    }
+    let progress = bar(todo.len() as u64, "runs");
     let out = &args.out;
+    let written = std::sync::Mutex::new(Ok(()));
+    let fresh = pool.install(|| {
+        run_digests(&config, &todo, make_env, &|index, digest| {
+            // Each run is saved as it finishes, so a sweep killed half-way goes on from there.
+            if let Err(e) = write_run(out, index, &keys[index], digest) {
+                *written.lock().expect("no panics while saving") = Err(e);
+            }
+            progress.inc(1);
+        })
+    });
+    progress.finish_and_clear();
+    written.into_inner().expect("no panics while saving")?;
+    for (i, digest) in fresh {
+        digests[i] = Some(digest);
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    if let Some((i, n)) = args.shard {
+        if n > 1 {
+            outln!(
+                "shard {i}/{n}: {} runs ({} of them now) in {seconds:.1} s, in {}; make the report with the same options and --merge over every shard's folder",
+                share.len(),
+                todo.len(),
+                out.join("runs").display()
+            );
+            return Ok(());
+        }
+    }
+    let report = assemble(
+        &config,
+        digests
+            .into_iter()
+            .map(|d| d.expect("every run is done"))
+            .collect(),
+    );
+
     for size in &report.sizes {
         for (suffix, figure) in report.figures(size) {
             let path = out.join(format!("figure_{}{suffix}.png", size.size));
@@ -191,6 +343,17 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
     Ok(())
 }
 
+fn write_run(dir: &std::path::Path, index: usize, key: &str, digest: &RunDigest) -> Result<()> {
+    let file = RunFile {
+        key: key.to_string(),
+        digest: digest.clone(),
+    };
+    write_atomic(
+        &run_path(dir, index),
+        serde_json::to_string(&file)?.as_bytes(),
+    )
+}
+
 fn learned_kinds(names: &[String]) -> Result<Vec<ModelKind>> {
     if names == ["none"] {
         return Ok(Vec::new());
@@ -219,7 +382,11 @@ fn learn_models(
     if kinds.is_empty() {
         return Ok(Vec::new());
     }
-    let dir = args.out.join("models");
+    let shipped = args.models.is_some();
+    let dir = args
+        .models
+        .clone()
+        .unwrap_or_else(|| args.out.join("models"));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let sizes_of = |kind: ModelKind| -> Vec<usize> {
         (0..config.scenes.len())
@@ -254,7 +421,9 @@ fn learn_models(
             };
             let mut rows = Rows::new(scene.grid, None);
             spec.run_on(&mut GridEnv::new(*scene, spec.max_steps), &mut rows);
-            write_atomic(&dir.join(format!("{name}.csv")), rows.csv.as_bytes())?;
+            if !shipped {
+                write_atomic(&dir.join(format!("{name}.csv")), rows.csv.as_bytes())?;
+            }
             Ok((i, rows.dataset()))
         })
         .collect::<Result<_>>()?;
@@ -285,6 +454,10 @@ fn learn_models(
             });
             let model = match cached {
                 Some(model) => model,
+                None if shipped => anyhow::bail!(
+                    "--models: {} is missing or was trained on other data or steps: make the models with the same options first (an unsharded run, or one with --shard 1/1)",
+                    path.display()
+                ),
                 None => {
                     let model =
                         tabletop_models::train(kind, dataset, &train_config, &mut |_, _| {})?;

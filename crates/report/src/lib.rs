@@ -9,5 +9,5 @@ pub use markdown::Table;
 pub use plot::{Curve, Figure, PlotError, Stroke};
 pub use reproduce::{
     LearnedModel, LearnedModels, MethodReport, PAPER_EVALUATION, PaperReport, ReproduceConfig,
-    SizeReport, TableIIIRow, reproduce, thousands,
+    RunDigest, SizeReport, TableIIIRow, assemble, reproduce, run_digests, shard_runs, thousands,
 };

@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use tabletop_grid::{AffordanceTable, Env, Scene};
 use tabletop_learn::{
     AffordanceSpec, MeanStd, Method, Mode, RunSpec, SarsaConfig, TrainingSummary, moving_average,
@@ -202,11 +202,15 @@ pub struct PaperReport {
     pub sizes: Vec<SizeReport>,
 }
 
-struct RunDigest {
-    summary: TrainingSummary,
-    smoothed: Vec<f64>,
-    eval_returns: Vec<f64>,
-    eval_success: f64,
+/// What the report keeps of one run: a shard writes these, a merge reads them back (JSON with
+/// round-trip floats, so a merged report is byte-identical to an unsharded one).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunDigest {
+    pub summary: TrainingSummary,
+    pub smoothed: Vec<f64>,
+    pub eval_returns: Vec<f64>,
+    pub eval_success: f64,
 }
 
 fn round4(v: f64) -> f64 {
@@ -221,7 +225,22 @@ pub fn reproduce<E: Env>(
     on_run_done: &(dyn Fn() + Sync),
 ) -> PaperReport {
     let specs = config.specs();
-    let digests = run_all_on(&specs, make_env, |_, result| {
+    let all: Vec<usize> = (0..specs.len()).collect();
+    let digests = run_digests(config, &all, make_env, &|_, _| on_run_done());
+    assemble(config, digests.into_iter().map(|(_, d)| d).collect())
+}
+
+/// The digests of the runs at `indices` of [`ReproduceConfig::specs`], on rayon's pool, in
+/// the order given; `on_run_done` receives each as it finishes (from any thread).
+pub fn run_digests<E: Env>(
+    config: &ReproduceConfig,
+    indices: &[usize],
+    make_env: impl Fn(&RunSpec) -> E + Sync,
+    on_run_done: &(dyn Fn(usize, &RunDigest) + Sync),
+) -> Vec<(usize, RunDigest)> {
+    let specs = config.specs();
+    let chosen: Vec<RunSpec> = indices.iter().map(|&i| specs[i].clone()).collect();
+    let digests = run_all_on(&chosen, make_env, |spec, result| {
         let returns: Vec<f64> = result.records.iter().map(|r| r.ret).collect();
         let digest = RunDigest {
             summary: TrainingSummary::of(&result.records),
@@ -229,9 +248,53 @@ pub fn reproduce<E: Env>(
             eval_returns: result.evaluation.returns(),
             eval_success: result.evaluation.success_rate(),
         };
-        on_run_done();
+        let index = indices[chosen
+            .iter()
+            .position(|s| std::ptr::eq(s, spec))
+            .expect("a chosen spec")];
+        on_run_done(index, &digest);
         digest
     });
+    indices.iter().copied().zip(digests).collect()
+}
+
+/// The runs of shard `shard` (from 1) of `shards`: the runs dealt, longest expected first, to
+/// whichever shard has the least expected work so far (ties to the lowest shard), so shards
+/// finish together; each shard's runs in spec order.
+pub fn shard_runs(config: &ReproduceConfig, shard: usize, shards: usize) -> Vec<usize> {
+    assert!(shard >= 1 && shard <= shards, "shard {shard} of {shards}");
+    let specs = config.specs();
+    let physics = config.backend == "physics";
+    let cost = |spec: &RunSpec| -> u64 {
+        let steps = u64::from(spec.episodes) * u64::from(spec.max_steps);
+        // Physics steps cost about the same per cell on every table; grid steps the same on
+        // every table; planning adds its backups to each step.
+        let per_step = if physics {
+            1_000 * u64::from(spec.scene.grid.cells())
+        } else {
+            1
+        };
+        steps * per_step * (1 + u64::from(spec.method.techniques.planning))
+    };
+    let mut order: Vec<usize> = (0..specs.len()).collect();
+    order.sort_by_key(|&i| (std::cmp::Reverse(cost(&specs[i])), i));
+    let mut load = vec![0u64; shards];
+    let mut owner = vec![0usize; specs.len()];
+    for i in order {
+        let least = (0..shards)
+            .min_by_key(|&k| (load[k], k))
+            .expect("at least one shard");
+        load[least] += cost(&specs[i]);
+        owner[i] = least;
+    }
+    (0..specs.len())
+        .filter(|&i| owner[i] == shard - 1)
+        .collect()
+}
+
+/// The report of every run's digest, in [`ReproduceConfig::specs`] order.
+pub fn assemble(config: &ReproduceConfig, digests: Vec<RunDigest>) -> PaperReport {
+    assert_eq!(digests.len(), config.specs().len(), "one digest per run");
     let seeds = config.seeds as usize;
     let mut runs = digests.chunks(seeds);
     let sizes = config
