@@ -294,16 +294,16 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         digests[i] = Some(digest);
     }
     let seconds = started.elapsed().as_secs_f64();
-    if let Some((i, n)) = args.shard {
-        if n > 1 {
-            outln!(
-                "shard {i}/{n}: {} runs ({} of them now) in {seconds:.1} s, in {}; make the report with the same options and --merge over every shard's folder",
-                share.len(),
-                todo.len(),
-                out.join("runs").display()
-            );
-            return Ok(());
-        }
+    if let Some((i, n)) = args.shard
+        && n > 1
+    {
+        outln!(
+            "shard {i}/{n}: {} runs ({} of them now) in {seconds:.1} s, in {}; make the report with the same options and --merge over every shard's folder",
+            share.len(),
+            todo.len(),
+            out.join("runs").display()
+        );
+        return Ok(());
     }
     let report = assemble(
         &config,
