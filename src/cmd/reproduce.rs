@@ -73,7 +73,8 @@ pub struct ReproduceArgs {
     /// Optimiser steps per model [default: those of `tabletop affordances train`].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     model_steps: Option<u64>,
-    /// Replace a report already in --out.
+    /// Replace a report already in --out, running every run afresh (without it, runs saved in
+    /// --out/runs by an unfinished sweep are taken as they are).
     #[arg(long)]
     force: bool,
     /// Run only shard I of N (`--shard 2/4`): its share of the runs, balanced by expected
@@ -118,7 +119,8 @@ struct RunFile {
 
 fn run_key(config_crc: u32, index: usize, spec: &RunSpec, size: &str) -> String {
     format!(
-        "{config_crc:08x}/{index}/{size}/{}/seed {}",
+        "{}/{config_crc:08x}/{index}/{size}/{}/seed {}",
+        env!("CARGO_PKG_VERSION"),
         spec.method.label(),
         spec.seed
     )
@@ -237,8 +239,13 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         .enumerate()
         .map(|(i, spec)| run_key(config_crc, i, spec, &size_of(spec)))
         .collect();
-    std::fs::create_dir_all(args.out.join("runs"))
-        .with_context(|| format!("cannot create {}", args.out.join("runs").display()))?;
+    let runs_dir = args.out.join("runs");
+    if args.force && args.merge.is_empty() {
+        // --force starts the sweep afresh: runs saved by an earlier build are not taken.
+        let _ = std::fs::remove_dir_all(&runs_dir);
+    }
+    std::fs::create_dir_all(&runs_dir)
+        .with_context(|| format!("cannot create {}", runs_dir.display()))?;
     // A shard's folders feed a merge: their runs are gathered here first.
     for dir in &args.merge {
         for (i, key) in keys.iter().enumerate() {
@@ -273,7 +280,7 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
                 .collect::<Vec<_>>()
                 .join(", "),
             todo[0],
-            keys[todo[0]].split_once('/').map_or("", |(_, rest)| rest)
+            keys[todo[0]].splitn(3, '/').nth(2).unwrap_or("")
         );
     }
     let progress = bar(todo.len() as u64, "runs");
