@@ -9,11 +9,11 @@ use tabletop_models::{
     AffordanceModel, Confusion, Dataset, Evaluation, MlpConfig, ModelKind, StateSplit, TrainConfig,
     TrainReport, TransformerConfig, evaluate,
 };
-use tabletop_report::{Curve, Figure, Stroke, Table};
+use tabletop_report::Table;
 
-use crate::output::{check_new_file, write_atomic, write_atomic_with};
+use crate::output::check_new_file;
 use crate::progress::bar;
-pub use tabletop_runs::model_file::read_model;
+pub use tabletop_runs::model_file::{loss_curve_path, read_model, save_model};
 
 #[derive(Args)]
 pub struct AffordancesArgs {
@@ -120,10 +120,6 @@ pub fn read_dataset(path: &Path) -> Result<Dataset> {
 }
 
 /// Reads a model file, naming the file in any error.
-/// The loss curve's file beside the model: `model.safetensors` → `model.loss.png`.
-pub fn loss_curve_path(model: &Path) -> PathBuf {
-    model.with_extension("loss.png")
-}
 
 fn threshold_ok(t: f32) -> Result<()> {
     if !(0.0..=1.0).contains(&t) {
@@ -191,34 +187,6 @@ pub fn train_model(
 }
 
 /// Writes the model and its loss curve, each atomically.
-pub fn save_model(model: &AffordanceModel, out: &Path) -> Result<()> {
-    write_atomic(out, &model.to_bytes()?)?;
-    let report: TrainReport = serde_json::from_value(model.info.training.clone())?;
-    let figure = Figure {
-        title: format!(
-            "{} on a {}x{} table: training loss",
-            model.kind().name(),
-            model.info.width,
-            model.info.height
-        ),
-        x_label: format!("step / {}", report.loss_every),
-        y_label: "loss".into(),
-        curves: vec![Curve::line(
-            "loss",
-            0,
-            Stroke::Solid,
-            report.losses.iter().map(|&l| l as f64).collect(),
-        )],
-        y_range: None,
-    };
-    let curve = loss_curve_path(out);
-    write_atomic_with(&curve, |temp| {
-        figure
-            .save_png(temp, 900, 500)
-            .map_err(|e| anyhow!("cannot draw {}: {e}", curve.display()))
-    })
-}
-
 fn run_train(args: TrainArgs) -> Result<()> {
     let config = config(&args)?;
     let dataset = read_dataset(&args.data)?;

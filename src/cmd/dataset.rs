@@ -5,9 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use tabletop_grid::{Action, Effect, Grid, StateCode, Step};
 use tabletop_learn::{EpisodeRecord, Observer};
-use tabletop_models::{Dataset, Row};
+use tabletop_runs::dataset::Rows;
 
 use crate::backend::AnyEnv;
 use crate::config::LearnArgs;
@@ -26,70 +25,16 @@ pub struct DatasetArgs {
     force: bool,
 }
 
-/// Collects the dataset as SARSA runs: each step a row, and the CSV text.
-pub struct Rows {
-    grid: Grid,
-    pub csv: String,
-    pub rows: Vec<Row>,
-    episode: u32,
-    step: u32,
-    pub failed: u64,
-    progress: Option<EpisodeBar>,
-}
-
-impl Rows {
-    pub fn new(grid: Grid, progress: Option<EpisodeBar>) -> Rows {
-        Rows {
-            grid,
-            csv: format!("{}\n", Dataset::header()),
-            rows: Vec::new(),
-            episode: 0,
-            step: 0,
-            failed: 0,
-            progress,
-        }
-    }
-
-    pub fn dataset(&self) -> Dataset {
-        Dataset {
-            grid: self.grid,
-            rows: self.rows.clone(),
-        }
-    }
-}
-
-impl Observer for Rows {
-    fn on_step(&mut self, state: StateCode, action: Action, step: &Step) {
-        let row = Row {
-            state,
-            action,
-            failed: matches!(step.info.effect, Effect::Failed(_)),
-            next_state: step.observation,
-            episode: self.episode,
-            step: self.step,
-        };
-        self.failed += row.failed as u64;
-        self.csv += &row.csv_line(&self.grid, &step.info.effect.name());
-        self.csv.push('\n');
-        self.rows.push(row);
-        self.step += 1;
-    }
-
-    fn on_episode(&mut self, record: &EpisodeRecord) {
-        if let Some(progress) = &mut self.progress {
-            progress.on_episode(record);
-        }
-        self.episode += 1;
-        self.step = 0;
-    }
-}
-
 pub fn run(args: DatasetArgs) -> Result<()> {
     let (loaded, spec) = args.learn.resolve(0)?;
     let mut env = AnyEnv::new(&args.learn.backend, &loaded, spec.max_steps)?;
     check_new_file(&args.out, args.force)?;
     let progress = bar(spec.episodes as u64, "episodes");
-    let mut rows = Rows::new(loaded.scene.grid, Some(EpisodeBar(progress.clone())));
+    let mut bar_of_rows = EpisodeBar(progress.clone());
+    let mut rows = Rows::new(
+        loaded.scene.grid,
+        Some(Box::new(move |r: &EpisodeRecord| bar_of_rows.on_episode(r))),
+    );
     let result = spec.run_on(&mut env, &mut rows);
     progress.finish_and_clear();
     write_atomic(&args.out, rows.csv.as_bytes())?;

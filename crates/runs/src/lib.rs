@@ -5,9 +5,11 @@
 
 pub mod backend;
 pub mod config;
+pub mod dataset;
 pub mod model_file;
 pub mod output;
 pub mod scene_file;
+pub mod sweep;
 pub mod train;
 
 pub use backend::{AnyEnv, BACKENDS};
