@@ -9,5 +9,5 @@ venv="${TABLETOP_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/tabletop/venv}"
 if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
 fi
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "./python[test]"
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "./python[test,ray]"
 "$venv/bin/python" -m pytest -q python/tests

@@ -191,7 +191,9 @@ fn run_train(args: TrainArgs) -> Result<()> {
     let config = config(&args)?;
     let dataset = read_dataset(&args.data)?;
     check_new_file(&args.out, args.force)?;
+    let started = std::time::Instant::now();
     let model = train_model(args.model, &dataset, &config)?;
+    let seconds = started.elapsed().as_secs_f64();
     save_model(&model, &args.out)?;
     let report: TrainReport = serde_json::from_value(model.info.training.clone())?;
     let evaluation = evaluate(&model, &dataset, config.split)?;
@@ -203,7 +205,7 @@ fn run_train(args: TrainArgs) -> Result<()> {
         report.rows,
         report.training_states,
         report.held_out_states,
-        report.seconds,
+        seconds,
         model.info.parameters,
         size as f64 / 1e6,
         model.info.threshold

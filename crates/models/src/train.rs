@@ -89,6 +89,9 @@ pub struct TrainReport {
     pub examples: usize,
     /// How much a failure counts against a safe step in the loss.
     pub failure_weight: f32,
+    /// Wall-clock seconds of training; not saved in the model file, so that the same training
+    /// writes the same bytes (a sweep's report records the file's size).
+    #[serde(default, skip_serializing)]
     pub seconds: f64,
     /// Loss every `loss_every` steps (the mean since the last).
     pub loss_every: usize,

@@ -8,6 +8,7 @@ mod core;
 mod errors;
 mod exclusive;
 mod options;
+mod sweep;
 mod train;
 mod vector;
 
@@ -17,6 +18,7 @@ use pyo3::prelude::*;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<core::Core>()?;
     m.add_class::<vector::VectorCore>()?;
+    m.add_class::<sweep::SweepCore>()?;
     m.add_function(wrap_pyfunction!(core::shipped_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(core::scene_info, m)?)?;
     m.add_function(wrap_pyfunction!(core::time_rollout, m)?)?;
