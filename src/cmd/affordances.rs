@@ -119,8 +119,6 @@ pub fn read_dataset(path: &Path) -> Result<Dataset> {
     Dataset::parse(&text).map_err(|e| anyhow!("dataset {name}: {e}"))
 }
 
-/// Reads a model file, naming the file in any error.
-
 fn threshold_ok(t: f32) -> Result<()> {
     if !(0.0..=1.0).contains(&t) {
         bail!("--threshold {t} is out of range: expected a number in [0, 1]");

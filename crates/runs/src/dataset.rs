@@ -4,6 +4,9 @@ use tabletop_grid::{Action, Effect, Grid, StateCode, Step};
 use tabletop_learn::{EpisodeRecord, Observer};
 use tabletop_models::{Dataset, Row};
 
+/// Called after each episode of a dataset run.
+pub type EpisodeHook = Box<dyn FnMut(&EpisodeRecord)>;
+
 /// Collects the dataset as SARSA runs: each step a row, and the CSV text.
 pub struct Rows {
     grid: Grid,
@@ -13,11 +16,11 @@ pub struct Rows {
     step: u32,
     pub failed: u64,
     /// Called after each episode (a progress bar, say).
-    on_episode: Option<Box<dyn FnMut(&EpisodeRecord)>>,
+    on_episode: Option<EpisodeHook>,
 }
 
 impl Rows {
-    pub fn new(grid: Grid, on_episode: Option<Box<dyn FnMut(&EpisodeRecord)>>) -> Rows {
+    pub fn new(grid: Grid, on_episode: Option<EpisodeHook>) -> Rows {
         Rows {
             grid,
             csv: format!("{}\n", Dataset::header()),
