@@ -99,6 +99,8 @@ def sweep(
 
     if todo:
         if address is not None:
+            # No usage statistics leave the cluster (set before Ray is imported).
+            os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
             import ray
 
             ray.init(

@@ -3,118 +3,30 @@ of the test's own, joined by a veth pair, each started by the test and stopped b
 id. The sweep's report is the local `tabletop reproduce`'s, byte for byte; both nodes run
 tasks; a worker killed during a sweep leaves the report unchanged (Ray retries its tasks)."""
 
-import os
 import shutil
 import signal
-import subprocess
-import sys
-import tempfile
 import time
-from pathlib import Path
 
 import pytest
 
 ray = pytest.importorskip("ray", reason="the Ray extra: pip install ./python[ray]")
 
-TAG = f"tt{os.getpid() % 100000}"
-HEAD, WORKER = f"{TAG}h", f"{TAG}w"
-HEAD_IP, WORKER_IP = "10.231.7.1", "10.231.7.2"
-PORT = "6391"
-SESSIONS: list[str] = []
+from ray_netns import (  # noqa: E402
+    HEAD, HEAD_IP, SESSIONS, WORKER, WORKER_IP, can_make_namespaces, generate_token, namespaces,
+    start_node, stop, sweep, wait_for_nodes,
+)
+
 OPTIONS = ["--sizes", "3x1,2x2", "--seeds", "3", "--episodes", "300", "--learned", "mlp",
            "--learned-sizes", "3x1", "--model-steps", "30"]
 
-
-def sh(*args: str) -> None:
-    subprocess.run(args, check=True, capture_output=True)
-
-
-@pytest.fixture(scope="module")
-def namespaces():
-    if os.geteuid() != 0 or shutil.which("ip") is None:
-        pytest.skip("network namespaces need root and iproute2")
-    try:
-        for ns in (HEAD, WORKER):
-            sh("ip", "netns", "add", ns)
-            sh("ip", "-n", ns, "link", "set", "lo", "up")
-        sh("ip", "link", "add", f"{TAG}a", "type", "veth", "peer", "name", f"{TAG}b")
-        sh("ip", "link", "set", f"{TAG}a", "netns", HEAD)
-        sh("ip", "link", "set", f"{TAG}b", "netns", WORKER)
-        sh("ip", "-n", HEAD, "addr", "add", f"{HEAD_IP}/24", "dev", f"{TAG}a")
-        sh("ip", "-n", WORKER, "addr", "add", f"{WORKER_IP}/24", "dev", f"{TAG}b")
-        sh("ip", "-n", HEAD, "link", "set", f"{TAG}a", "up")
-        sh("ip", "-n", WORKER, "link", "set", f"{TAG}b", "up")
-        yield
-    finally:
-        for ns in (HEAD, WORKER):
-            subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+@pytest.mark.skipif(not can_make_namespaces(), reason="network namespaces need root and iproute2")
+def test_a_two_node_ray_sweep_matches_the_local_report_even_when_a_worker_dies(tmp_path, cli):
+    with namespaces():
+        run_on_two_nodes(tmp_path, cli)
 
 
-def ray_env(tmp: Path) -> dict:
-    env = dict(os.environ)
-    env.update(
-        RAY_USAGE_STATS_ENABLED="0",
-        HOME=str(tmp),  # Ray keeps its session token under the home folder
-        RAY_DISABLE_IMPORT_WARNING="1",
-    )
-    return env
-
-
-def start_node(ns: str, tmp: Path, head: bool) -> subprocess.Popen:
-    ray_exe = str(Path(sys.executable).with_name("ray"))
-    # Ray's socket paths must stay under 108 bytes: a short folder of its own in /tmp.
-    session = tempfile.mkdtemp(prefix=f"{ns}-", dir="/tmp")
-    SESSIONS.append(session)
-    args = ["ip", "netns", "exec", ns, ray_exe, "start", "--block", "--disable-usage-stats",
-            "--num-cpus", "1", "--object-store-memory", str(80 * 2**20),
-            "--temp-dir", session]
-    if head:
-        args += ["--head", "--node-ip-address", HEAD_IP, "--port", PORT, "--include-dashboard=false"]
-    else:
-        args += ["--address", f"{HEAD_IP}:{PORT}", "--node-ip-address", WORKER_IP]
-    log = open(tmp / f"{ns}.log", "w")
-    # Its own process group, so that stopping it by its id stops the processes it started.
-    return subprocess.Popen(args, env=ray_env(tmp), stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-
-
-def stop(process: subprocess.Popen, sig=signal.SIGTERM) -> None:
-    try:
-        os.killpg(process.pid, sig)
-    except ProcessLookupError:
-        return
-    try:
-        process.wait(timeout=30)
-    except subprocess.TimeoutExpired:
-        os.killpg(process.pid, signal.SIGKILL)
-        process.wait()
-
-
-def sweep(tmp: Path, out: Path, options: list[str]) -> subprocess.Popen:
-    args = ["ip", "netns", "exec", HEAD, sys.executable, "-m", "tabletop.sweep", "--address",
-            f"{HEAD_IP}:{PORT}", "--out", str(out), "--tasks", "12", *options]
-    return subprocess.Popen(args, env=ray_env(tmp), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def wait_for_nodes(tmp: Path, count: int) -> None:
-    probe = ("import ray, time\n"
-             "for _ in range(120):\n"
-             "    try:\n"
-             f"        ray.init(address='{HEAD_IP}:{PORT}', log_to_driver=False)\n"
-             "        break\n"
-             "    except Exception:\n"
-             "        time.sleep(0.5)\n"
-             "for _ in range(120):\n"
-             f"    if sum(n['Alive'] for n in ray.nodes()) >= {count}: break\n"
-             "    time.sleep(0.5)\n"
-             f"else: raise SystemExit('fewer than {count} nodes')\n")
-    subprocess.run(["ip", "netns", "exec", HEAD, sys.executable, "-c", probe], env=ray_env(tmp),
-                   check=True, capture_output=True, timeout=120)
-
-
-def test_a_two_node_ray_sweep_matches_the_local_report_even_when_a_worker_dies(namespaces, tmp_path, cli):
-    # Ray authenticates its nodes with a token; the test's own, in its own home folder.
-    subprocess.run([str(Path(sys.executable).with_name("ray")), "get-auth-token", "--generate"],
-                   env=ray_env(tmp_path), check=True, capture_output=True)
+def run_on_two_nodes(tmp_path, cli):
+    generate_token(tmp_path)
     head = start_node(HEAD, tmp_path, head=True)
     worker = start_node(WORKER, tmp_path, head=False)
     try:
@@ -129,6 +41,17 @@ def test_a_two_node_ray_sweep_matches_the_local_report_even_when_a_worker_dies(n
         for name in ("report.md", "report.json"):
             assert (out / name).read_bytes() == (local / name).read_bytes(), name
         assert f"node {HEAD_IP} ran" in log and f"node {WORKER_IP} ran" in log, log
+
+        # A small physics sweep: the same report as the local one too.
+        physics = ["--sizes", "3x1", "--seeds", "2", "--episodes", "6", "--backend", "physics",
+                   "--learned", "none"]
+        cli("reproduce", "--out", str(tmp_path / "local-physics"), *physics)
+        run = sweep(tmp_path, tmp_path / "ray-physics", physics, tasks=4)
+        log, _ = run.communicate(timeout=600)
+        assert run.returncode == 0, log
+        for name in ("report.md", "report.json"):
+            ours = (tmp_path / "ray-physics" / name).read_bytes()
+            assert ours == (tmp_path / "local-physics" / name).read_bytes(), name
 
         # The worker dies during a second sweep: Ray runs its tasks again on the head.
         out2 = tmp_path / "ray-killed"
