@@ -50,7 +50,7 @@ pub struct MethodArgs {
     pub oracle_noise: OracleNoise,
     /// `explore` (the paper's Algorithm 2: affordances restrict exploration), `shield` (they
     /// restrict the greedy choice too) or `adaptive` (a shield that experience corrects; needs
-    /// `--exploration frontier`).
+    /// `--exploration frontier` or `guided`).
     #[arg(long, default_value = "explore", value_parser = parse_mode)]
     pub mode: Mode,
     /// Trace decay λ of SARSA(λ), in [0, 1] (0: the paper's one-step SARSA).
@@ -60,11 +60,13 @@ pub struct MethodArgs {
     /// environment step (0: no planning).
     #[arg(long, default_value = "0", value_parser = parse_planning, allow_negative_numbers = true)]
     pub planning: u32,
-    /// `epsilon-greedy` (the paper's) or `frontier` (until the goal is first reached, return to
-    /// the deepest known state with an untried afforded action and try it).
+    /// `epsilon-greedy` (the paper's), `frontier` (until the goal is first reached, return to
+    /// the deepest known state with an untried afforded action and try it) or `guided`
+    /// (frontier, then a search for shorter routes guided by a learned estimate of the steps to
+    /// the goal).
     #[arg(long, default_value = "epsilon-greedy", value_parser = parse_exploration)]
     pub exploration: Exploration,
-    /// The project's best method: `--exploration frontier --planning 50 --mode adaptive`.
+    /// The project's best method: `--exploration guided --planning 50 --mode adaptive`.
     #[arg(long, conflicts_with_all = ["mode", "lambda", "planning", "exploration"])]
     pub best: bool,
 }

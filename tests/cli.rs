@@ -215,7 +215,7 @@ fn bad_input_gets_one_clear_error_and_writes_nothing() {
         ),
         (
             vec!["--scene", "scenes/3x1.toml", "--exploration", "curious"],
-            "expected epsilon-greedy or frontier",
+            "expected epsilon-greedy, frontier or guided",
         ),
         (
             vec![
@@ -226,7 +226,7 @@ fn bad_input_gets_one_clear_error_and_writes_nothing() {
                 "--mode",
                 "adaptive",
             ],
-            "it needs the frontier exploration",
+            "it needs the frontier or the guided exploration",
         ),
         (
             vec!["--scene", "scenes/3x1.toml", "--best"],
@@ -377,7 +377,7 @@ fn reproduce_writes_a_deterministic_report() {
         "0.57 ± 0.69",
         "figure_2x2.png",
         "affordances (shield)",
-        "frontier + sweeping 50 (oracle, adaptive)",
+        "guided + sweeping 50 (oracle, adaptive)",
     ] {
         assert!(md.contains(needle), "{needle}");
     }
@@ -435,12 +435,13 @@ fn bench_reports_steps_per_second() {
     let json: serde_json::Value =
         serde_json::from_str(&ok(&["bench", "--json", "--seconds", "0.05"])).unwrap();
     let cases = json["cases"].as_array().unwrap();
-    // The paper's three methods and the best on 3x1 and 6x1, then each technique on 6x1.
-    assert_eq!(cases.len(), 11);
+    // The paper's three methods and the best on 3x1 and 6x1, then each exploration and
+    // technique on 6x1.
+    assert_eq!(cases.len(), 12);
     assert!(
         cases
             .iter()
-            .any(|c| c["method"] == "frontier + sweeping 50 (oracle, adaptive)")
+            .any(|c| c["method"] == "guided + sweeping 50 (oracle, adaptive)")
     );
     for case in cases {
         assert!(case["steps_per_second"].as_f64().unwrap() > 0.0);

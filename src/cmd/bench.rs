@@ -69,7 +69,7 @@ fn sarsa_methods() -> Vec<(&'static str, Method)> {
             (size, Method::classic()),
             (size, oracle.clone()),
             (size, Method::oracle(0.9, Mode::Shield)),
-            (size, Method::frontier(oracle.affordances.clone())),
+            (size, Method::best(oracle.affordances.clone())),
         ]);
     }
     let one = |f: fn(&mut Techniques)| {
@@ -83,6 +83,10 @@ fn sarsa_methods() -> Vec<(&'static str, Method)> {
         (
             "6x1",
             with(Mode::Shield, one(|t| t.exploration = Exploration::Frontier)),
+        ),
+        (
+            "6x1",
+            with(Mode::Adaptive, one(|t| t.exploration = Exploration::Guided)),
         ),
     ]);
     cases

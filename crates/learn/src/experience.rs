@@ -7,7 +7,8 @@ use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use tabletop_grid::{Action, ActionMask, Affordances, Env, Grid, StateCode};
 
-use crate::frontier::Frontier;
+use crate::frontier::{Frontier, Target};
+use crate::heuristic::StepsEstimate;
 use crate::model::{Model, Reader, StateIndex};
 use crate::planning::Sweeper;
 use crate::policy::{Choice, EpsilonGreedy, Mode};
@@ -25,6 +26,12 @@ pub enum Exploration {
     /// Until the goal is first reached, try untried afforded actions, returning along known
     /// transitions to the deepest state that has one; ε-greedy after.
     Frontier,
+    /// Frontier exploration until the goal is first reached; after, a best-first search for
+    /// shorter routes: the agent heads for the known state through which a route looks shortest
+    /// by a learned estimate of the steps to the goal, and tries an untried afforded action
+    /// there (A*-like); newly seen pairs start at the value of looping forever, so that the
+    /// greedy choice keeps to the known routes.
+    Guided,
 }
 
 impl Exploration {
@@ -32,6 +39,7 @@ impl Exploration {
         match self {
             Exploration::EpsilonGreedy => "epsilon-greedy",
             Exploration::Frontier => "frontier",
+            Exploration::Guided => "guided",
         }
     }
 
@@ -39,8 +47,9 @@ impl Exploration {
         match s {
             "epsilon-greedy" => Ok(Exploration::EpsilonGreedy),
             "frontier" => Ok(Exploration::Frontier),
+            "guided" => Ok(Exploration::Guided),
             _ => Err(format!(
-                "unknown exploration `{s}`: expected epsilon-greedy or frontier"
+                "unknown exploration `{s}`: expected epsilon-greedy, frontier or guided"
             )),
         }
     }
@@ -58,12 +67,13 @@ pub struct Techniques {
 }
 
 impl Techniques {
-    /// What solves every paper size within the paper's budget: frontier exploration and 50
-    /// prioritized-sweeping backups per step (traces add nothing measurable beside planning).
+    /// What learns the paper's sizes best within the paper's budget: frontier exploration, then
+    /// the guided search for shorter routes, and 50 prioritized-sweeping backups per step
+    /// (traces add nothing measurable beside planning).
     pub const BEST: Techniques = Techniques {
         lambda: 0.0,
         planning: 50,
-        exploration: Exploration::Frontier,
+        exploration: Exploration::Guided,
     };
 
     /// The paper's method: none of them.
@@ -79,9 +89,9 @@ impl Techniques {
                 self.lambda
             ));
         }
-        if mode == Mode::Adaptive && self.exploration != Exploration::Frontier {
+        if mode == Mode::Adaptive && self.exploration == Exploration::EpsilonGreedy {
             return Err(
-                "mode = adaptive corrects the shield when the frontier explorer is stuck: it needs the frontier exploration".into(),
+                "mode = adaptive corrects the shield when the frontier explorer is stuck: it needs the frontier or the guided exploration".into(),
             );
         }
         Ok(())
@@ -114,6 +124,13 @@ pub struct Experience {
     pub sweeper: Sweeper,
     traces: Traces,
     frontier: Frontier,
+    /// The steps of the shortest known route from this episode's start, once the goal is known.
+    route: Option<u32>,
+    /// The learned steps-to-goal estimate that guides the search for shorter routes, the number
+    /// of states with a known route it was fitted on, and how many fits there have been.
+    estimate: Option<StepsEstimate>,
+    fitted_on: usize,
+    fits: u64,
 }
 
 /// The afforded set a shield keeps to: the source's, corrected by experience in adaptive mode;
@@ -174,6 +191,10 @@ impl Experience {
             sweeper: Sweeper::new(),
             traces: Traces::new(),
             frontier: Frontier::new(),
+            route: None,
+            estimate: None,
+            fitted_on: 0,
+            fits: 0,
         }
     }
 
@@ -201,8 +222,14 @@ impl Experience {
         self.traces.clear();
         self.frontier.clear();
         let mut s = env.reset(reset_seed);
+        let known = self.model.len();
         self.model.see(s, 0);
-        let mut choice = self.choose(q, policy, mode, s, 0, all, affordances, rng);
+        self.initialise_new(q, known, s, all, gamma);
+        if self.guided() && self.model.goal_found() {
+            self.refit(env.grid(), s);
+        }
+        let grid = *env.grid();
+        let mut choice = self.choose(q, policy, mode, s, 0, &grid, affordances, rng);
         loop {
             let a = choice.action;
             record.explorations += choice.explored as u32;
@@ -213,13 +240,16 @@ impl Experience {
             let (r, s_next) = (step.reward, step.observation);
             record.ret += r as f64;
             record.steps += 1;
+            let known = self.model.len();
             self.model.observe(s, a, &step);
+            self.initialise_new(q, known, s_next, all, gamma);
 
             // δ = r + γ Q(s', a') − Q(s, a), where a terminal s' has no successor value.
             let q_next = if step.terminated {
                 0.0
             } else {
-                choice = self.choose(q, policy, mode, s_next, record.steps, all, affordances, rng);
+                choice =
+                    self.choose(q, policy, mode, s_next, record.steps, &grid, affordances, rng);
                 q.get(s_next, choice.action)
             };
             let delta = r + gamma * q_next - q.get(s, a);
@@ -241,6 +271,39 @@ impl Experience {
         }
     }
 
+    fn guided(&self) -> bool {
+        self.techniques.exploration == Exploration::Guided
+    }
+
+    /// With the guided search, a state seen for the first time (the model grew past `known`
+    /// states) gets `Q(s, ·) = r/(1 − γ)`, the value of looping forever: the greedy choice then
+    /// keeps to known routes, and exploring is the search's job.
+    fn initialise_new(&self, q: &mut QTable, known: usize, s: StateCode, all: ActionMask, gamma: f32) {
+        if self.guided() && self.model.len() > known {
+            for a in all.iter() {
+                *q.value_mut(s, a) = loop_value(gamma);
+            }
+        }
+    }
+
+    /// At an episode's start, once the goal is known: the shortest known route from `start`, and
+    /// the steps-to-goal estimate fitted again when the states with a known route have grown by a
+    /// tenth since the last fit.
+    fn refit(&mut self, grid: &Grid, start: StateCode) {
+        let to_goal = self.model.steps_to_goal();
+        self.route = self
+            .model
+            .find(start)
+            .map(|i| to_goal[i as usize])
+            .filter(|&k| k != u32::MAX);
+        let with_route = to_goal.iter().filter(|&&k| k != u32::MAX).count();
+        if self.estimate.is_none() || with_route * 10 >= self.fitted_on * 11 {
+            self.estimate = StepsEstimate::fit(&self.model, grid, &to_goal);
+            self.fitted_on = with_route;
+            self.fits += 1;
+        }
+    }
+
     /// The action in `s` after `steps` steps of the episode.
     #[allow(clippy::too_many_arguments)]
     fn choose<A: Affordances + ?Sized>(
@@ -250,38 +313,59 @@ impl Experience {
         mode: Mode,
         s: StateCode,
         steps: u32,
-        all: ActionMask,
+        grid: &Grid,
         affordances: &mut A,
         rng: &mut Pcg64Mcg,
     ) -> Choice {
         // A state the model does not know (after a step the backend cut short, which it does not
         // record) has no frontier to explore from: the ε-greedy choice applies.
         let here = self.model.find(s);
-        if let Some(here) = here.filter(|_| {
-            self.techniques.exploration == Exploration::Frontier && !self.model.goal_found()
-        }) {
-            let steps_left = self.max_steps.saturating_sub(steps);
+        let here = here.filter(|_| self.techniques.exploration != Exploration::EpsilonGreedy);
+        if let Some(here) = here {
             let model = &self.model;
-            let mut afforded = |m: &Model, i: StateIndex| {
-                shielded(affordances, m, mode, all).afforded(m.state(i).code)
+            let estimate = |i: StateIndex| {
+                self.estimate
+                    .as_ref()
+                    .map_or(f64::INFINITY, |e| e.steps(grid, model.state(i).code))
             };
-            let explored = self.frontier.next(
-                model,
-                here,
-                steps_left,
-                all,
-                &mut afforded,
-                mode == Mode::Adaptive,
-                rng,
-            );
-            if let Some(action) = explored {
-                return Choice {
-                    action,
-                    explored: true,
-                    restricted: false,
+            let search = match (model.goal_found(), self.route) {
+                (false, _) => Some((Target::Deepest, self.max_steps, mode == Mode::Adaptive)),
+                (true, Some(route)) if self.guided() && self.estimate.is_some() => Some((
+                    Target::Shortest {
+                        estimate: &estimate,
+                        key: self.fits,
+                    },
+                    route.min(self.max_steps),
+                    false,
+                )),
+                _ => None,
+            };
+            if let Some((target, bound, forbidden_too)) = search {
+                let all = grid.all_actions();
+                let steps_left = bound.saturating_sub(steps);
+                let mut afforded = |m: &Model, i: StateIndex| {
+                    shielded(affordances, m, mode, all).afforded(m.state(i).code)
                 };
+                let explored = self.frontier.next(
+                    model,
+                    here,
+                    steps_left,
+                    all,
+                    &mut afforded,
+                    forbidden_too,
+                    target,
+                    rng,
+                );
+                if let Some(action) = explored {
+                    return Choice {
+                        action,
+                        explored: true,
+                        restricted: false,
+                    };
+                }
             }
         }
+        let all = grid.all_actions();
         policy.select(
             q.row(s),
             s,
@@ -328,11 +412,17 @@ impl Experience {
     }
 }
 
+/// The value of taking the paper's step reward (−0.01) forever: `r/(1 − γ)`.
+fn loop_value(gamma: f32) -> f32 {
+    -0.01 / (1.0 - gamma)
+}
+
 /// The experience file (`experience.bin` beside a run's `q.bin`), little-endian: magic
 /// `TTEXPERI`; `u32` version; `u32` width, height; the model (see [`Model::write_to`]); `u64`
-/// queued pairs, each `u32` state index, `u8` action, `f32` priority in pop order; last, the
-/// CRC-32 of everything before it.
-pub const EXPERIENCE_VERSION: u32 = 1;
+/// queued pairs, each `u32` state index, `u8` action, `f32` priority in pop order; (version 2)
+/// `u64` states the steps estimate was fitted on, `u64` fits, `u32` weights (0: none) and each
+/// `f64` weight; last, the CRC-32 of everything before it. Version 1 files (no estimate) are read.
+pub const EXPERIENCE_VERSION: u32 = 2;
 const EXPERIENCE_MAGIC: &[u8; 8] = b"TTEXPERI";
 
 impl Experience {
@@ -349,6 +439,13 @@ impl Experience {
             out.extend_from_slice(&state.to_le_bytes());
             out.push(action.index() as u8);
             out.extend_from_slice(&priority.to_le_bytes());
+        }
+        out.extend_from_slice(&(self.fitted_on as u64).to_le_bytes());
+        out.extend_from_slice(&self.fits.to_le_bytes());
+        let weights = self.estimate.as_ref().map_or(&[][..], |e| &e.weights[..]);
+        out.extend_from_slice(&(weights.len() as u32).to_le_bytes());
+        for w in weights {
+            out.extend_from_slice(&w.to_le_bytes());
         }
         let crc = crc32fast::hash(&out);
         out.extend_from_slice(&crc.to_le_bytes());
@@ -378,7 +475,7 @@ impl Experience {
         }
         let mut r = Reader(&body[8..]);
         let version = r.u32()?;
-        if version != EXPERIENCE_VERSION {
+        if version != EXPERIENCE_VERSION && version != 1 {
             return Err(format!(
                 "format version {version} is not supported: this build reads version {EXPERIENCE_VERSION}"
             ));
@@ -395,7 +492,13 @@ impl Experience {
             .map_err(|e| format!("the model is corrupt: {e}"))?;
         let mut r = Reader(rest);
         let count = r.u64()?;
-        if count.saturating_mul(9) != r.0.len() as u64 {
+        // Version 1 ends with the queue; version 2 adds the steps estimate after it.
+        let queue_ends = if version == 1 {
+            count.saturating_mul(9) != r.0.len() as u64
+        } else {
+            count.saturating_mul(9) > r.0.len() as u64
+        };
+        if queue_ends {
             return Err(format!(
                 "it claims {count} queued pairs in {} bytes",
                 r.0.len()
@@ -417,6 +520,24 @@ impl Experience {
             entries.push((state, action, priority));
         }
         let mut experience = Experience::new(techniques, max_steps);
+        if version >= 2 {
+            experience.fitted_on = r.u64()? as usize;
+            experience.fits = r.u64()?;
+            let n = r.u32()? as usize;
+            if n != 0 && n != crate::heuristic::feature_count(grid) || n * 8 != r.0.len() {
+                return Err(format!(
+                    "it claims a steps estimate of {n} weights in {} bytes",
+                    r.0.len()
+                ));
+            }
+            let weights: Vec<f64> = (0..n)
+                .map(|_| r.take(8).map(|b| f64::from_le_bytes(b.try_into().unwrap())))
+                .collect::<Result<_, _>>()?;
+            if weights.iter().any(|w| !w.is_finite()) {
+                return Err("the steps estimate has a non-finite weight".into());
+            }
+            experience.estimate = (n > 0).then_some(StepsEstimate { weights });
+        }
         experience.model = model;
         experience.sweeper = Sweeper::from_entries(&entries);
         Ok(experience)
@@ -430,29 +551,10 @@ impl Experience {
     /// failure, so that the deployed policy takes only what it has seen work.
     pub fn consolidate(&self, q: &mut QTable, gamma: f32) {
         let model = &self.model;
-        // Breadth-first backwards from the pairs that reach the final state: steps to it.
-        let mut to_goal = vec![u32::MAX; model.len()];
-        let mut queue = std::collections::VecDeque::new();
-        for i in 0..model.len() as StateIndex {
-            let k = model.state(i);
-            let reaches = k.terminal.iter().any(|a| !k.failed.contains(a));
-            if reaches {
-                to_goal[i as usize] = 1;
-                queue.push_back(i);
-            }
-        }
-        while let Some(i) = queue.pop_front() {
-            for &(pred, _) in model.state(i).predecessors() {
-                if to_goal[pred as usize] == u32::MAX {
-                    to_goal[pred as usize] = to_goal[i as usize] + 1;
-                    queue.push_back(pred);
-                }
-            }
-        }
+        let to_goal = model.steps_to_goal();
         // V(k steps from the goal) = γ^(k−1)·1 − 0.01·(1 − γ^(k−1))/(1 − γ), from the rewards
         // the model saw; a state with no known route keeps the value of looping forever.
-        let step_reward = -0.01f32;
-        let loop_value = step_reward / (1.0 - gamma);
+        let loop_value = loop_value(gamma);
         let value = |k: u32| match k {
             u32::MAX => loop_value,
             k => gamma.powi(k as i32 - 1) * (1.0 - loop_value) + loop_value,

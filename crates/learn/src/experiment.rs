@@ -47,7 +47,7 @@ impl Method {
 
     /// The project's best method on `affordances`: frontier exploration, prioritized sweeping
     /// ([`Techniques::BEST`]) and the adaptive shield.
-    pub fn frontier(affordances: AffordanceSpec) -> Method {
+    pub fn best(affordances: AffordanceSpec) -> Method {
         Method {
             affordances,
             mode: Mode::Adaptive,

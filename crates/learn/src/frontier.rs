@@ -20,7 +20,35 @@ pub struct Frontier {
     route: Vec<(StateIndex, Action)>,
     /// The model's size and the steps left when nothing was last found in reach: with no new
     /// pair tried since, and no more steps, nothing is in reach still.
-    exhausted: Option<(usize, u32, bool)>,
+    exhausted: Option<(usize, u32, bool, u64)>,
+}
+
+/// The share of the estimated steps a candidate must leave room for: a least-squares estimate
+/// errs both ways, and taken whole it cuts routes that would have been shorter (measured on
+/// 7x1 and 6x1, 20 seeds: 0.8 keeps failures under a tenth of classic SARSA's and solves most).
+const PRUNE_WEIGHT: f64 = 0.8;
+
+/// Which state the explorer heads for.
+#[derive(Clone, Copy)]
+pub enum Target<'a> {
+    /// The deepest with an untried action (before any route to the goal is known).
+    Deepest,
+    /// The one through which a route looks shortest: steps to get there plus `estimate` of the
+    /// steps from there, below `steps_left` (a route no shorter than the known one is no gain).
+    /// `key` changes whenever `estimate` does.
+    Shortest {
+        estimate: &'a dyn Fn(StateIndex) -> f64,
+        key: u64,
+    },
+}
+
+impl Target<'_> {
+    fn key(&self) -> u64 {
+        match self {
+            Target::Deepest => u64::MAX,
+            Target::Shortest { key, .. } => *key,
+        }
+    }
 }
 
 /// Which untried actions the explorer may try.
@@ -56,13 +84,14 @@ impl Frontier {
         all: ActionMask,
         afforded: &mut A,
         forbidden_too: bool,
+        target: Target<'_>,
         rng: &mut R,
     ) -> Option<Action> {
         let untried = |model: &Model, s: StateIndex, mask: ActionMask| {
             ActionMask::from_bits(mask.bits() & !model.state(s).tried.bits())
         };
         let here = untried(model, state, afforded.allowed(model, state));
-        if !here.is_empty() {
+        if !here.is_empty() && matches!(target, Target::Deepest) {
             self.route.clear();
             return pick(here, rng);
         }
@@ -76,7 +105,9 @@ impl Frontier {
         let pairs = model.pairs();
         if self
             .exhausted
-            .is_some_and(|(p, left, f)| p == pairs && steps_left <= left && f == forbidden_too)
+            .is_some_and(|(p, left, f, k)| {
+                p == pairs && steps_left <= left && f == forbidden_too && k == target.key()
+            })
         {
             return None;
         }
@@ -95,19 +126,26 @@ impl Frontier {
                     return pick(here, rng);
                 }
             }
-            if self.plan_route(model, state, steps_left, afforded, &candidates, rng) {
-                let (s, a) = self.route.pop().expect("a route of at least one step");
-                debug_assert_eq!(s, state);
-                return Some(a);
+            match self.plan_route(model, state, steps_left, afforded, &candidates, target, rng) {
+                Some(s) if s == state => {
+                    return pick(candidates(model, state, afforded), rng);
+                }
+                Some(_) => {
+                    let (s, a) = self.route.pop().expect("a route of at least one step");
+                    debug_assert_eq!(s, state);
+                    return Some(a);
+                }
+                None => {}
             }
         }
-        self.exhausted = Some((pairs, steps_left, forbidden_too));
+        self.exhausted = Some((pairs, steps_left, forbidden_too, target.key()));
         None
     }
 
     /// Breadth-first over known safe, non-terminal transitions from `start`: among the states
-    /// with a candidate action and within `steps_left − 1` steps, the deepest (ties at random);
-    /// stores the route to it and returns whether there was one.
+    /// with a candidate action and within `steps_left − 1` steps, the best for `target` (ties
+    /// at random); stores the route to it and returns it.
+    #[allow(clippy::too_many_arguments)]
     fn plan_route<A: Allowed + ?Sized, R: Rng + ?Sized>(
         &mut self,
         model: &Model,
@@ -115,21 +153,28 @@ impl Frontier {
         steps_left: u32,
         afforded: &mut A,
         candidates: &dyn Fn(&Model, StateIndex, &mut A) -> ActionMask,
+        target: Target<'_>,
         rng: &mut R,
-    ) -> bool {
+    ) -> Option<StateIndex> {
         let mut came_from: Vec<Option<(StateIndex, Action)>> = vec![None; model.len()];
         let mut dist = vec![u32::MAX; model.len()];
         dist[start as usize] = 0;
         let mut queue = VecDeque::from([start]);
-        let (mut best_depth, mut best, mut ties) = (0u32, None, 0u32);
+        let (mut best_score, mut best, mut ties) = (f64::NEG_INFINITY, None, 0u32);
         while let Some(s) = queue.pop_front() {
             let d = dist[s as usize];
-            if s != start && !candidates(model, s, afforded).is_empty() {
-                // Reservoir sampling among the deepest: one draw per tie, in BFS order.
-                let depth = model.state(s).depth;
-                if best.is_none() || depth > best_depth {
-                    (best_depth, best, ties) = (depth, Some(s), 1);
-                } else if depth == best_depth {
+            let score = match target {
+                Target::Deepest => (s != start).then(|| model.state(s).depth as f64),
+                Target::Shortest { estimate, .. } => {
+                    let h = estimate(s);
+                    (d as f64 + PRUNE_WEIGHT * h < steps_left as f64).then_some(-(d as f64 + h))
+                }
+            };
+            if let Some(score) = score.filter(|_| !candidates(model, s, afforded).is_empty()) {
+                // Reservoir sampling among the best: one draw per tie, in BFS order.
+                if best.is_none() || score > best_score {
+                    (best_score, best, ties) = (score, Some(s), 1);
+                } else if score == best_score {
                     ties += 1;
                     if rng.random_range(0..ties) == 0 {
                         best = Some(s);
@@ -153,13 +198,13 @@ impl Frontier {
                 }
             }
         }
-        let Some(mut at) = best else { return false };
+        let mut at = best?;
         self.route.clear();
         while let Some((prev, a)) = came_from[at as usize] {
             self.route.push((prev, a));
             at = prev;
         }
-        true
+        best
     }
 }
 
@@ -203,7 +248,7 @@ mod tests {
         let mut frontier = Frontier::new();
         let start = model.find(StateCode(0)).unwrap();
         let next = |f: &mut Frontier, s, left, rng: &mut Pcg64Mcg, afforded: &mut _| {
-            f.next(&model, s, left, all, afforded, false, rng)
+            f.next(&model, s, left, all, afforded, false, Target::Deepest, rng)
         };
         assert_eq!(
             next(&mut frontier, start, 10, &mut rng, &mut afforded),
@@ -223,9 +268,42 @@ mod tests {
         // With the untried actions at 2 forbidden, nothing is in reach unless forbidden ones
         // may be tried.
         let mut shielded = |m: &Model, s: StateIndex| m.state(s).tried;
-        let a = frontier.next(&model, start, 10, all, &mut shielded, false, &mut rng);
+        let a = frontier.next(&model, start, 10, all, &mut shielded, false, Target::Deepest, &mut rng);
         assert_eq!(a, None);
-        let a = frontier.next(&model, start, 10, all, &mut shielded, true, &mut rng);
+        let a = frontier.next(&model, start, 10, all, &mut shielded, true, Target::Deepest, &mut rng);
         assert_eq!(a, Some(Action::GoRight));
+    }
+
+    /// A line 0 → 1 → 2 by GoRight where Clean is untried in each state, and estimates h of
+    /// the steps from each: the explorer heads for the least `distance + h`, and gives up where
+    /// `distance + 0.8 h` leaves no room within the steps left.
+    #[test]
+    fn heads_for_the_state_where_a_route_looks_shortest() {
+        let all = ActionMask::first(5);
+        let mut model = Model::new();
+        model.see(StateCode(0), 0);
+        for s in 0..3u64 {
+            for a in all.iter().filter(|&a| a != Action::Clean) {
+                let to = if a == Action::GoRight && s < 2 { s + 1 } else { s };
+                model.observe(StateCode(s), a, &moved(to));
+            }
+        }
+        let start = model.find(StateCode(0)).unwrap();
+        let mut afforded = |_: &Model, _: StateIndex| all;
+        let mut rng = Pcg64Mcg::seed_from_u64(0);
+        let mut go = |h: [f64; 3], steps_left: u32| {
+            let estimate = |i: StateIndex| h[model.state(i).code.0 as usize];
+            let target = Target::Shortest {
+                estimate: &estimate,
+                key: 0,
+            };
+            Frontier::new().next(&model, start, steps_left, all, &mut afforded, false, target, &mut rng)
+        };
+        // 0 + 4, 1 + 5, 2 + 1: to state 2.
+        assert_eq!(go([4.0, 5.0, 1.0], 10), Some(Action::GoRight));
+        // 0 + 4, 1 + 5, 2 + 6: Clean right here.
+        assert_eq!(go([4.0, 5.0, 6.0], 10), Some(Action::Clean));
+        // 0 + 0.8·4 = 3.2 and more elsewhere: nothing fits in 3 steps.
+        assert_eq!(go([4.0, 5.0, 6.0], 3), None);
     }
 }

@@ -7,6 +7,7 @@ mod eval;
 mod experience;
 mod experiment;
 mod frontier;
+mod heuristic;
 mod metrics;
 mod model;
 mod oracle;

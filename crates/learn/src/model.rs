@@ -153,6 +153,28 @@ impl Model {
         true
     }
 
+    /// Per known state, the steps of the shortest known route from it to a final state
+    /// (breadth-first backwards from the pairs seen to reach one), `u32::MAX` where none is known.
+    pub fn steps_to_goal(&self) -> Vec<u32> {
+        let mut to_goal = vec![u32::MAX; self.states.len()];
+        let mut queue = std::collections::VecDeque::new();
+        for (i, k) in self.states.iter().enumerate() {
+            if k.terminal.iter().any(|a| !k.failed.contains(a)) {
+                to_goal[i] = 1;
+                queue.push_back(i as StateIndex);
+            }
+        }
+        while let Some(i) = queue.pop_front() {
+            for &(pred, _) in self.states[i as usize].predecessors() {
+                if to_goal[pred as usize] == u32::MAX {
+                    to_goal[pred as usize] = to_goal[i as usize] + 1;
+                    queue.push_back(pred);
+                }
+            }
+        }
+        to_goal
+    }
+
     /// `afforded` corrected by experience: a pair seen safe is afforded, one seen to fail is not.
     #[inline]
     pub fn correct(&self, code: StateCode, afforded: ActionMask) -> ActionMask {

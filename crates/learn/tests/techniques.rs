@@ -57,7 +57,15 @@ fn variants() -> Vec<Method> {
                 ..Techniques::default()
             },
         ),
-        Method::frontier(oracle(OracleNoise::Fixed)),
+        with(
+            Mode::Adaptive,
+            Techniques {
+                exploration: Exploration::Frontier,
+                planning: 50,
+                ..Techniques::default()
+            },
+        ),
+        Method::best(oracle(OracleNoise::Fixed)),
     ]
 }
 
@@ -133,7 +141,7 @@ fn every_technique_resumes_as_if_uninterrupted() {
 #[test]
 fn a_damaged_experience_file_is_refused() {
     let scene = Scene::paper(3, 1).unwrap();
-    let run = spec(scene, Method::frontier(oracle(OracleNoise::Fixed)), 20, 1);
+    let run = spec(scene, Method::best(oracle(OracleNoise::Fixed)), 20, 1);
     let mut env = GridEnv::new(scene, 100);
     let mut source = run.method.affordances.build_for_run(scene.grid, 1);
     let mut learner = run.learner(&env);
@@ -208,7 +216,7 @@ fn the_adaptive_shield_survives_a_label_that_cuts_every_route() {
 #[test]
 fn the_best_method_learns_5x1_with_few_failures() {
     let scene = Scene::paper(5, 1).unwrap();
-    let method = Method::frontier(oracle(OracleNoise::Fixed));
+    let method = Method::best(oracle(OracleNoise::Fixed));
     let specs: Vec<_> = (0..4)
         .map(|seed| spec(scene, method.clone(), 1000, seed))
         .collect();
@@ -227,11 +235,46 @@ fn the_best_method_learns_5x1_with_few_failures() {
     }
 }
 
+/// After the first goal, frontier exploration alone is left with ε-greedy, whose untried
+/// actions (value 0) keep drawing it off its route into states where the oracle's wrong labels
+/// wait; the guided search shortens the route where a shorter one looks likely. 6x1, seeds 0–3:
+/// routes as good (greedy return ≥ 0.7 on average) for under half the failures.
+#[test]
+fn the_guided_search_shortens_routes_with_fewer_failures() {
+    let scene = Scene::paper(6, 1).unwrap();
+    let frontier_only = Method {
+        techniques: Techniques {
+            exploration: Exploration::Frontier,
+            ..Techniques::BEST
+        },
+        ..Method::best(oracle(OracleNoise::Fixed))
+    };
+    let outcome = |method: Method| {
+        let specs: Vec<_> = (0..4)
+            .map(|seed| spec(scene, method.clone(), 1000, seed))
+            .collect();
+        let results = run_all(&specs, |_, r| {
+            let failures = r.records.iter().filter(|e| e.outcome == Outcome::Failed).count();
+            (r.evaluation.mean_std().mean, failures)
+        });
+        let n = results.len() as f64;
+        let ret = results.iter().map(|r| r.0).sum::<f64>() / n;
+        let failures = results.iter().map(|r| r.1 as f64).sum::<f64>() / n;
+        (ret, failures)
+    };
+    let (frontier_return, frontier_failures) = outcome(frontier_only);
+    let (guided_return, guided_failures) = outcome(Method::best(oracle(OracleNoise::Fixed)));
+    assert!(
+        guided_return >= 0.7 && guided_failures < frontier_failures / 2.0,
+        "guided {guided_return:.2} with {guided_failures} failures, frontier {frontier_return:.2} with {frontier_failures}"
+    );
+}
+
 #[test]
 fn a_run_stores_its_q_table_by_what_it_can_visit() {
     use tabletop_learn::Storage;
     let big = Scene::paper(3, 3).unwrap();
-    let method = Method::frontier(oracle(OracleNoise::Fixed));
+    let method = Method::best(oracle(OracleNoise::Fixed));
     let env = GridEnv::new(big, 100);
     assert_eq!(
         spec(big, method.clone(), 1000, 0).learner(&env).q.storage(),
@@ -316,7 +359,7 @@ impl Env for Flaky {
 #[test]
 fn a_step_the_backend_cut_short_teaches_the_model_nothing() {
     let scene = Scene::paper(3, 1).unwrap();
-    let run = spec(scene, Method::frontier(oracle(OracleNoise::Fixed)), 50, 3);
+    let run = spec(scene, Method::best(oracle(OracleNoise::Fixed)), 50, 3);
     let mut env = Flaky {
         inner: GridEnv::new(scene, 100),
         steps: 0,

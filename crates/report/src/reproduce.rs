@@ -99,9 +99,9 @@ impl ReproduceConfig {
                 columns.push((method, Some(learned)));
             }
         }
-        columns.push((Method::frontier(oracle), None));
+        columns.push((Method::best(oracle), None));
         if let Some(mlp) = self.learned.iter().find(|l| l.kind == "mlp") {
-            columns.push((Method::frontier(model(mlp)), Some(mlp)));
+            columns.push((Method::best(model(mlp)), Some(mlp)));
         }
         columns
     }
@@ -731,8 +731,11 @@ impl PaperReport {
                     .map_or("never".to_string(), |e| format!("by episode {e} (median)"));
                 lines.push(format!(
                     "{} solves {} of {n} seeds with {:.0} failures: frontier exploration reaches \
-                     the goal {first}, planning on the model makes the route's values exact, and \
-                     the adaptive shield lets experience overrule a wrong label",
+                     the goal {first}, a search guided by a learned estimate of the steps to the \
+                     goal then shortens the route where a shorter one looks likely (instead of \
+                     every untried action drawing the agent off its route), planning on the model \
+                     makes the route's values exact, and the adaptive shield lets experience \
+                     overrule a wrong label",
                     best.method, best.seeds_solved, best.training_failures.mean
                 ));
             }

@@ -201,10 +201,10 @@ impl MethodOptions {
                 || self.exploration != plain.exploration
             {
                 bail!(
-                    "best = true is the project's best method (frontier exploration, planning 50, adaptive mode): it cannot be used with mode, lambda, planning or exploration"
+                    "best = true is the project's best method (guided exploration, planning 50, adaptive mode): it cannot be used with mode, lambda, planning or exploration"
                 );
             }
-            Method::frontier(affordances)
+            Method::best(affordances)
         } else {
             Method {
                 affordances,
