@@ -145,9 +145,26 @@ pub struct Shielded<'a, A: ?Sized> {
 impl<A: Affordances + ?Sized> Affordances for Shielded<'_, A> {
     #[inline]
     fn afforded(&mut self, state: StateCode) -> ActionMask {
+        let known = self.model.and_then(|m| m.get(state));
+        self.corrected(state, known)
+    }
+}
+
+impl<A: Affordances + ?Sized> Shielded<'_, A> {
+    /// [`Affordances::afforded`] for the known state `i` of `model` (the shield's own), without
+    /// looking its code up: the explorer's searches ask this of every state they pass.
+    #[inline]
+    pub fn afforded_at(&mut self, model: &Model, i: StateIndex) -> ActionMask {
+        let known = model.state(i);
+        let own = self.model.is_some();
+        self.corrected(known.code, own.then_some(known))
+    }
+
+    #[inline]
+    fn corrected(&mut self, state: StateCode, known: Option<&crate::model::Known>) -> ActionMask {
         let afforded = self.source.afforded(state).intersect(self.all);
-        let afforded = match self.model {
-            Some(model) => model.correct(state, afforded).intersect(self.all),
+        let afforded = match known {
+            Some(k) => Model::correct_known(k, afforded).intersect(self.all),
             None => afforded,
         };
         if afforded.is_empty() {
@@ -344,7 +361,7 @@ impl Experience {
                 let all = grid.all_actions();
                 let steps_left = bound.saturating_sub(steps);
                 let mut afforded = |m: &Model, i: StateIndex| {
-                    shielded(affordances, m, mode, all).afforded(m.state(i).code)
+                    shielded(affordances, m, mode, all).afforded_at(m, i)
                 };
                 let explored = self.frontier.next(
                     model,
@@ -391,7 +408,7 @@ impl Experience {
         let mut greedy_set = |m: &Model, i: StateIndex| match mode {
             Mode::Explore => all,
             Mode::Shield | Mode::Adaptive => {
-                shielded(affordances, m, mode, all).afforded(m.state(i).code)
+                shielded(affordances, m, mode, all).afforded_at(m, i)
             }
         };
         let i = model.find(s).expect("the state was just seen");

@@ -21,6 +21,11 @@ pub struct Frontier {
     /// The model's size and the steps left when nothing was last found in reach: with no new
     /// pair tried since, and no more steps, nothing is in reach still.
     exhausted: Option<(usize, u32, bool, u64)>,
+    /// The breadth-first search's buffers, kept between calls: per state its distance and the
+    /// (state, action) it was reached by, and the states it touched.
+    dist: Vec<u32>,
+    came_from: Vec<Option<(StateIndex, Action)>>,
+    touched: Vec<StateIndex>,
 }
 
 /// The share of the estimated steps a candidate must leave room for: a least-squares estimate
@@ -156,21 +161,25 @@ impl Frontier {
         target: Target<'_>,
         rng: &mut R,
     ) -> Option<StateIndex> {
-        let mut came_from: Vec<Option<(StateIndex, Action)>> = vec![None; model.len()];
-        let mut dist = vec![u32::MAX; model.len()];
+        // Every entry is back at "unreached" after each search: only the touched ones are reset.
+        self.dist.resize(model.len(), u32::MAX);
+        self.came_from.resize(model.len(), None);
+        let (dist, came_from) = (&mut self.dist, &mut self.came_from);
         dist[start as usize] = 0;
+        self.touched.push(start);
         let mut queue = VecDeque::from([start]);
         let (mut best_score, mut best, mut ties) = (f64::NEG_INFINITY, None, 0u32);
         while let Some(s) = queue.pop_front() {
             let d = dist[s as usize];
-            let score = match target {
+            let score = || match target {
                 Target::Deepest => (s != start).then(|| model.state(s).depth as f64),
                 Target::Shortest { estimate, .. } => {
                     let h = estimate(s);
                     (d as f64 + PRUNE_WEIGHT * h < steps_left as f64).then_some(-(d as f64 + h))
                 }
             };
-            if let Some(score) = score.filter(|_| !candidates(model, s, afforded).is_empty()) {
+            let candidate = !candidates(model, s, afforded).is_empty();
+            if let Some(score) = candidate.then(score).flatten() {
                 // Reservoir sampling among the best: one draw per tie, in BFS order.
                 if best.is_none() || score > best_score {
                     (best_score, best, ties) = (score, Some(s), 1);
@@ -194,16 +203,23 @@ impl Frontier {
                 if dist[next as usize] == u32::MAX {
                     dist[next as usize] = d + 1;
                     came_from[next as usize] = Some((s, a));
+                    self.touched.push(next);
                     queue.push_back(next);
                 }
             }
         }
-        let mut at = best?;
-        self.route.clear();
-        while let Some((prev, a)) = came_from[at as usize] {
-            self.route.push((prev, a));
-            at = prev;
+        if let Some(mut at) = best {
+            self.route.clear();
+            while let Some((prev, a)) = came_from[at as usize] {
+                self.route.push((prev, a));
+                at = prev;
+            }
         }
+        for &t in &self.touched {
+            dist[t as usize] = u32::MAX;
+            came_from[t as usize] = None;
+        }
+        self.touched.clear();
         best
     }
 }

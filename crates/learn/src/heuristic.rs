@@ -65,10 +65,17 @@ impl StepsEstimate {
 
     /// `h(s)`, at least 1: a state that is not final is a step from it at best.
     pub fn steps(&self, grid: &Grid, code: StateCode) -> f64 {
-        let mut flags = vec![0u8; self.weights.len() - 1];
-        let mut x = Vec::with_capacity(flags.len() + 1);
-        features(grid, code, &mut flags, &mut x);
-        x.iter().map(|&i| self.weights[i]).sum::<f64>().max(1.0)
+        // At most 4 × 32 + 3 flags (the largest table's), on the stack: this runs in the search.
+        let mut buffer = [0u8; 4 * tabletop_grid::MAX_CELLS as usize + 3];
+        let flags = &mut buffer[..self.weights.len() - 1];
+        grid.write_features(code, flags);
+        let h = flags
+            .iter()
+            .zip(&self.weights)
+            .filter(|(f, _)| **f == 1)
+            .map(|(_, w)| w)
+            .sum::<f64>();
+        (h + self.weights[flags.len()]).max(1.0)
     }
 }
 

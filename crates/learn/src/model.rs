@@ -179,9 +179,15 @@ impl Model {
     #[inline]
     pub fn correct(&self, code: StateCode, afforded: ActionMask) -> ActionMask {
         match self.get(code) {
-            Some(k) => ActionMask::from_bits((afforded.bits() | k.tried.bits()) & !k.failed.bits()),
+            Some(k) => Model::correct_known(k, afforded),
             None => afforded,
         }
+    }
+
+    /// [`Model::correct`] for a known state.
+    #[inline]
+    pub fn correct_known(k: &Known, afforded: ActionMask) -> ActionMask {
+        ActionMask::from_bits((afforded.bits() | k.tried.bits()) & !k.failed.bits())
     }
 
     /// The model as bytes (little-endian): per known state in index order its code, depth,
