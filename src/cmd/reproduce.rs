@@ -114,7 +114,8 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         transformer_sizes: args.transformer_sizes.clone(),
         model_steps: args.model_steps,
     };
-    prepare_dir(&args.out, "report.json", args.force)?;
+    let _lock = tabletop_runs::output::FolderLock::acquire(&args.out)?;
+    prepare_dir(&args.out, "report.json", args.force, &[])?;
     let pool = {
         let mut builder = rayon::ThreadPoolBuilder::new();
         if let Some(n) = args.threads {

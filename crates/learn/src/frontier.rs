@@ -132,8 +132,9 @@ impl Frontier {
                 }
             }
             match self.plan_route(model, state, steps_left, afforded, &candidates, target, rng) {
-                Some(s) if s == state => {
-                    return pick(candidates(model, state, afforded), rng);
+                // The mask the search saw: a source with per-query noise may answer otherwise now.
+                Some((s, mask)) if s == state => {
+                    return pick(mask, rng);
                 }
                 Some(_) => {
                     let (s, a) = self.route.pop().expect("a route of at least one step");
@@ -160,7 +161,7 @@ impl Frontier {
         candidates: &dyn Fn(&Model, StateIndex, &mut A) -> ActionMask,
         target: Target<'_>,
         rng: &mut R,
-    ) -> Option<StateIndex> {
+    ) -> Option<(StateIndex, ActionMask)> {
         // Every entry is back at "unreached" after each search: only the touched ones are reset.
         self.dist.resize(model.len(), u32::MAX);
         self.came_from.resize(model.len(), None);
@@ -178,15 +179,15 @@ impl Frontier {
                     (d as f64 + PRUNE_WEIGHT * h < steps_left as f64).then_some(-(d as f64 + h))
                 }
             };
-            let candidate = !candidates(model, s, afforded).is_empty();
-            if let Some(score) = candidate.then(score).flatten() {
+            let mask = candidates(model, s, afforded);
+            if let Some(score) = (!mask.is_empty()).then(score).flatten() {
                 // Reservoir sampling among the best: one draw per tie, in BFS order.
                 if best.is_none() || score > best_score {
-                    (best_score, best, ties) = (score, Some(s), 1);
+                    (best_score, best, ties) = (score, Some((s, mask)), 1);
                 } else if score == best_score {
                     ties += 1;
                     if rng.random_range(0..ties) == 0 {
-                        best = Some(s);
+                        best = Some((s, mask));
                     }
                 }
             }
@@ -208,7 +209,7 @@ impl Frontier {
                 }
             }
         }
-        if let Some(mut at) = best {
+        if let Some((mut at, _)) = best {
             self.route.clear();
             while let Some((prev, a)) = came_from[at as usize] {
                 self.route.push((prev, a));

@@ -36,10 +36,20 @@ impl ArmModel {
 
     pub fn from_file(path: &Path) -> Result<ArmModel, PhysicsError> {
         let source_name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| PhysicsError::Urdf {
+        let unreadable = |message: String| PhysicsError::Urdf {
             source_name: source_name.clone(),
-            message: format!("cannot read it: {e}"),
-        })?;
+            message,
+        };
+        // A scene names the file: a device or a huge file would be read without end.
+        let meta = std::fs::metadata(path).map_err(|e| unreadable(format!("cannot read it: {e}")))?;
+        if !meta.is_file() || meta.len() > MAX_URDF_BYTES {
+            return Err(unreadable(format!(
+                "it is not a regular file of at most {} MiB",
+                MAX_URDF_BYTES >> 20
+            )));
+        }
+        let text =
+            std::fs::read_to_string(path).map_err(|e| unreadable(format!("cannot read it: {e}")))?;
         let mesh_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
         let mut model = ArmModel::from_str(&text, &source_name, &mesh_dir)?;
         model.resolve_meshes()?;
@@ -224,6 +234,9 @@ impl ArmModel {
 
 /// The file a URDF mesh name refers to: relative to `dir`, absolute, `file://`, or
 /// `package://PACKAGE/PATH` (looked for as PATH or PACKAGE/PATH in `dir` and its parents).
+/// The largest URDF read: descriptions with meshes apart are kilobytes to a few megabytes.
+const MAX_URDF_BYTES: u64 = 64 << 20;
+
 fn resolve_mesh(dir: &Path, name: &str) -> Option<PathBuf> {
     let existing = |p: PathBuf| p.is_file().then_some(p);
     if let Some(rest) = name.strip_prefix("package://") {

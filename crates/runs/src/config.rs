@@ -74,25 +74,32 @@ impl RunConfig {
     pub fn read(path: &Path) -> Result<RunConfig> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read {}", path.display()))?;
-        let mut config: RunConfig = toml::from_str(&text)
-            .map_err(|e| anyhow!("{}: {}", path.display(), e.message().trim()))?;
+        let source = path.display().to_string();
+        let (mut config, grid) = RunConfig::parse(&text, &source)?;
+        load_affordances(&mut config.method, grid)
+            .map_err(|e| anyhow!("{source}: method.affordances: {e}"))?;
+        Ok(config)
+    }
+
+    /// A run's `config.toml` from its text, checked; a model it names is not loaded yet.
+    /// `source` names the file in messages.
+    pub fn parse(text: &str, source: &str) -> Result<(RunConfig, Grid)> {
+        let config: RunConfig =
+            toml::from_str(text).map_err(|e| anyhow!("{source}: {}", e.message().trim()))?;
         if config.format != CONFIG_FORMAT {
             bail!(
-                "{}: config format {} is not supported: this build reads format {CONFIG_FORMAT}",
-                path.display(),
+                "{source}: config format {} is not supported: this build reads format {CONFIG_FORMAT}",
                 config.format
             );
         }
         let table = &config.scene.table;
         let grid = Grid::new(table.width, table.height)
-            .map_err(|e| anyhow!("{}: scene.table: {e}", path.display()))?;
+            .map_err(|e| anyhow!("{source}: scene.table: {e}"))?;
         config
             .method
             .validate()
-            .map_err(|e| anyhow!("{}: method.{e}", path.display()))?;
-        load_affordances(&mut config.method, grid)
-            .map_err(|e| anyhow!("{}: method.affordances: {e}", path.display()))?;
-        Ok(config)
+            .map_err(|e| anyhow!("{source}: method.{e}"))?;
+        Ok((config, grid))
     }
 
     /// The scene as the run resolved it; paths in it stay relative to the original file's folder.

@@ -66,15 +66,30 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Makes `dir` ready for a run's files. A folder that already holds a run (its `marker` file)
-/// is refused unless `force`, so that a finished run is never replaced by accident.
-pub fn prepare_dir(dir: &Path, marker: &str, force: bool) -> Result<()> {
+/// is refused unless `force`, so that a finished run is never replaced by accident. Replacing
+/// one removes its marker before anything new is written, then the files in `stale` (what a
+/// resume would read): a replacement that fails part-way leaves a folder that reads as
+/// unfinished, never the old run's mark beside the new run's files.
+pub fn prepare_dir(dir: &Path, marker: &str, force: bool, stale: &[&str]) -> Result<()> {
     if dir.join(marker).exists() && !force {
         bail!(
             "{} already holds a run ({marker} exists): choose another --out, or pass --force to replace it",
             dir.display()
         );
     }
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    if force {
+        for name in std::iter::once(&marker).chain(stale) {
+            let path = dir.join(name);
+            match std::fs::remove_file(&path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(e).with_context(|| format!("cannot remove {}", path.display()));
+                }
+                _ => {}
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Refuses to replace an existing file unless `force`.
@@ -90,4 +105,75 @@ pub fn check_new_file(path: &Path, force: bool) -> Result<()> {
             .with_context(|| format!("cannot create {}", parent.display()))?;
     }
     Ok(())
+}
+
+/// The lock a run holds on its output folder: `.tabletop.lock`, holding the process id, made
+/// with `create_new` so that two runs cannot both take it. A second run is refused with the
+/// first's id; a lock whose process is gone (a killed run) is taken over. Removed on drop.
+#[derive(Debug)]
+pub struct FolderLock {
+    path: std::path::PathBuf,
+}
+
+pub const LOCK_FILE: &str = ".tabletop.lock";
+
+impl FolderLock {
+    pub fn acquire(dir: &Path) -> Result<FolderLock> {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let path = dir.join(LOCK_FILE);
+        for _ in 0..3 {
+            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut file) => {
+                    use std::io::Write;
+                    write!(file, "{}", std::process::id())
+                        .with_context(|| format!("cannot write {}", path.display()))?;
+                    remove_stale_temps(dir);
+                    return Ok(FolderLock { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path).unwrap_or_default();
+                    match holder.trim().parse::<u32>() {
+                        Ok(pid) if process_alive(pid) => bail!(
+                            "{} is in use by another run (process {pid}, {}): wait for it to end, or choose another --out",
+                            dir.display(),
+                            path.display()
+                        ),
+                        // Its process is gone, or it is still being written: a stale lock.
+                        _ => {
+                            let _ = std::fs::remove_file(&path);
+                        }
+                    }
+                }
+                Err(e) => return Err(e).with_context(|| format!("cannot create {}", path.display())),
+            }
+        }
+        bail!("{}: cannot take the lock {}", dir.display(), path.display())
+    }
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// Removes the temporary files (`.tmp-PID-name`) that a killed process left in `dir`.
+fn remove_stale_temps(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let pid = name
+            .strip_prefix(".tmp-")
+            .and_then(|rest| rest.split_once('-'))
+            .and_then(|(pid, _)| pid.parse::<u32>().ok());
+        if pid.is_some_and(|pid| !process_alive(pid)) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+/// Whether process `pid` runs (as `/proc` shows it; without `/proc`, it is taken to run).
+fn process_alive(pid: u32) -> bool {
+    let proc_root = Path::new("/proc");
+    !proc_root.is_dir() || proc_root.join(pid.to_string()).exists()
 }

@@ -233,19 +233,26 @@ pub fn run_path(dir: &std::path::Path, index: usize) -> PathBuf {
 /// The run in `dir` at `index`, if it is there and belongs to this sweep.
 pub fn read_run(dir: &std::path::Path, index: usize, key: &str) -> Option<RunDigest> {
     let text = std::fs::read_to_string(run_path(dir, index)).ok()?;
-    let file: RunFile = serde_json::from_str(&text).ok()?;
+    parse_run(&text, key)
+}
+
+/// A run file's digest, if the text is one and belongs to the sweep keyed `key`.
+pub fn parse_run(text: &str, key: &str) -> Option<RunDigest> {
+    let file: RunFile = serde_json::from_str(text).ok()?;
     (file.key == key).then_some(file.digest)
 }
 
-pub fn write_run(dir: &std::path::Path, index: usize, key: &str, digest: &RunDigest) -> Result<()> {
+/// The text of a run file.
+pub fn run_text(key: &str, digest: &RunDigest) -> String {
     let file = RunFile {
         key: key.to_string(),
         digest: digest.clone(),
     };
-    write_atomic(
-        &run_path(dir, index),
-        serde_json::to_string(&file)?.as_bytes(),
-    )
+    serde_json::to_string(&file).expect("a run file serialises")
+}
+
+pub fn write_run(dir: &std::path::Path, index: usize, key: &str, digest: &RunDigest) -> Result<()> {
+    write_atomic(&run_path(dir, index), run_text(key, digest).as_bytes())
 }
 
 pub fn learned_kinds(names: &[String]) -> Result<Vec<ModelKind>> {

@@ -15,7 +15,7 @@ use tabletop_report::{Curve, Figure, Stroke};
 
 use crate::backend::AnyEnv;
 use crate::config::RunConfig;
-use crate::output::{prepare_dir, write_atomic, write_atomic_with};
+use crate::output::{FolderLock, prepare_dir, write_atomic, write_atomic_with};
 use crate::scene_file::LoadedScene;
 
 /// `summary.json`.
@@ -47,16 +47,39 @@ pub struct QTableSummary {
 }
 
 /// `progress.json`: where an unfinished run stands, beside its `q.bin`.
-#[derive(Serialize, Deserialize)]
-struct Progress {
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
+pub struct Progress {
     format: u32,
     learner: LearnerState,
     /// The affordance source's own stream (per-query oracle noise), if it has one.
     affordance_stream: Option<Pcg64Mcg>,
     records: Vec<EpisodeRecord>,
+    /// The episodes of the checkpoint files it goes with (`progress-N.q.bin`, and
+    /// `progress-N.experience.bin` for a learner that keeps experience); absent in files of
+    /// earlier builds, which resumed from `q.bin` and `experience.bin`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    generation: Option<u32>,
 }
 
 const PROGRESS_FORMAT: u32 = 1;
+
+impl Progress {
+    /// A `progress.json` from its text, checked; `source` names the file in messages.
+    pub fn parse(text: &str, source: &str) -> Result<Progress> {
+        let progress: Progress = serde_json::from_str(text)
+            .map_err(|e| anyhow!("{source}: not a valid progress file: {e}"))?;
+        if progress.format != PROGRESS_FORMAT
+            || progress.records.len() != progress.learner.episodes as usize
+        {
+            bail!("{source}: an inconsistent progress file");
+        }
+        Ok(progress)
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("a progress file serialises")
+    }
+}
 
 /// The files of a run folder.
 pub const SUMMARY_FILE: &str = "summary.json";
@@ -77,14 +100,18 @@ pub struct TrainingRun {
     done_before: usize,
     /// Checkpoint every this many episodes (0: only when stopped and at the end).
     checkpoint_every: u32,
+    /// Held while the run writes to its folder.
+    lock: Option<FolderLock>,
 }
 
 impl TrainingRun {
     /// A new run of `config` on `scene` in `out`: refused if `out` holds a finished run, unless
     /// `force`. Only once the backend is known to build is anything written.
     pub fn create(out: &Path, config: RunConfig, scene: LoadedScene, force: bool) -> Result<Self> {
-        let run = Self::start(out, config, scene)?;
-        prepare_dir(out, SUMMARY_FILE, force)?;
+        let mut run = Self::start(out, config, scene)?;
+        run.lock = Some(FolderLock::acquire(out)?);
+        prepare_dir(out, SUMMARY_FILE, force, &[PROGRESS_FILE, EXPERIENCE_FILE])?;
+        remove_checkpoint_files(out, None)?;
         write_atomic(&out.join(CONFIG_FILE), run.config.to_toml().as_bytes())?;
         Ok(run)
     }
@@ -97,10 +124,23 @@ impl TrainingRun {
                 out.display()
             );
         }
+        let lock = FolderLock::acquire(out)?;
         let config = RunConfig::read(&out.join(CONFIG_FILE))?;
         let scene = config.loaded_scene()?;
         let mut run = Self::start(out, config, scene)?;
-        let q_path = out.join("q.bin");
+        run.lock = Some(lock);
+        let progress_path = out.join(PROGRESS_FILE);
+        let text = std::fs::read_to_string(&progress_path).with_context(|| {
+            format!(
+                "cannot read {}: the run saved no checkpoint to resume from",
+                progress_path.display()
+            )
+        })?;
+        let progress = Progress::parse(&text, &progress_path.display().to_string())?;
+        let (q_path, experience_path) = match progress.generation {
+            Some(g) => (out.join(checkpoint_file(g, "q")), out.join(checkpoint_file(g, "experience"))),
+            None => (out.join("q.bin"), out.join(EXPERIENCE_FILE)),
+        };
         let bytes =
             std::fs::read(&q_path).with_context(|| format!("cannot read {}", q_path.display()))?;
         let checkpoint =
@@ -112,25 +152,11 @@ impl TrainingRun {
                 run.scene.source
             );
         }
-        let progress_path = out.join(PROGRESS_FILE);
-        let text = std::fs::read_to_string(&progress_path)
-            .with_context(|| format!("cannot read {}", progress_path.display()))?;
-        let progress: Progress = serde_json::from_str(&text).map_err(|e| {
-            anyhow!(
-                "{}: not a valid progress file: {e}",
-                progress_path.display()
-            )
-        })?;
-        if progress.format != PROGRESS_FORMAT
-            || progress.records.len() != progress.learner.episodes as usize
-        {
-            bail!("{}: an inconsistent progress file", progress_path.display());
-        }
         let mut learner = std::mem::replace(&mut run.learner, run.spec.learner(&run.env));
         learner.q = checkpoint.q;
         learner = learner.resume(progress.learner);
         if learner.experience().is_some() {
-            learner.set_experience(read_experience(out, &run.spec)?);
+            learner.set_experience(read_experience_file(&experience_path, &run.spec)?);
         }
         run.learner = learner;
         if let Some(stream) = progress.affordance_stream {
@@ -161,6 +187,7 @@ impl TrainingRun {
             records: Vec::new(),
             done_before: 0,
             checkpoint_every,
+            lock: None,
         })
     }
 
@@ -204,26 +231,41 @@ impl TrainingRun {
         Ok(true)
     }
 
+    /// Saves where the run stands. A checkpoint's own files (`progress-N.q.bin`,
+    /// `progress-N.experience.bin`) are written first, then `progress.json` naming them, then
+    /// the older ones are removed: killed at any moment, `progress.json` names a whole set.
+    /// `q.bin`, `experience.bin` and `episodes.csv` follow for people and `eval`.
     fn write_checkpoint(&self) -> Result<()> {
+        let generation = self.learner.episodes();
         let checkpoint = Checkpoint {
             grid: self.spec.scene.grid,
             q: self.learner.q.clone(),
         };
-        write_atomic(&self.out.join("q.bin"), &checkpoint.to_bytes())?;
-        write_experience(&self.out, &self.spec, &self.learner)?;
-        write_atomic(
-            &self.out.join("episodes.csv"),
-            episodes_csv(&self.records).as_bytes(),
-        )?;
+        let q_bytes = checkpoint.to_bytes();
+        write_atomic(&self.out.join(checkpoint_file(generation, "q")), &q_bytes)?;
+        let experience = self.learner.experience().map(|e| e.to_bytes(&self.spec.scene.grid));
+        if let Some(bytes) = &experience {
+            write_atomic(&self.out.join(checkpoint_file(generation, "experience")), bytes)?;
+        }
         let progress = Progress {
             format: PROGRESS_FORMAT,
             learner: self.learner.state(),
             affordance_stream: self.affordances.stream(),
             records: self.records.clone(),
+            generation: Some(generation),
         };
         write_atomic(
             &self.out.join(PROGRESS_FILE),
-            serde_json::to_string(&progress)?.as_bytes(),
+            progress.to_json().as_bytes(),
+        )?;
+        remove_checkpoint_files(&self.out, Some(generation))?;
+        write_atomic(&self.out.join("q.bin"), &q_bytes)?;
+        if let Some(bytes) = &experience {
+            write_atomic(&self.out.join(EXPERIENCE_FILE), bytes)?;
+        }
+        write_atomic(
+            &self.out.join("episodes.csv"),
+            episodes_csv(&self.records).as_bytes(),
         )
     }
 
@@ -292,8 +334,35 @@ impl TrainingRun {
             serde_json::to_string_pretty(&summary)?.as_bytes(),
         )?;
         let _ = std::fs::remove_file(out.join(PROGRESS_FILE));
+        remove_checkpoint_files(out, None)?;
         Ok((summary, self.records))
     }
+}
+
+/// `progress-N.q.bin`, `progress-N.experience.bin`: a checkpoint's own files.
+fn checkpoint_file(generation: u32, what: &str) -> String {
+    format!("progress-{generation}.{what}.bin")
+}
+
+/// Removes the checkpoint files in `out` of every generation but `keep`.
+fn remove_checkpoint_files(out: &Path, keep: Option<u32>) -> Result<()> {
+    let entries =
+        std::fs::read_dir(out).with_context(|| format!("cannot list {}", out.display()))?;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let generation = name
+            .strip_prefix("progress-")
+            .and_then(|rest| rest.split_once('.'))
+            .and_then(|(g, rest)| {
+                (rest == "q.bin" || rest == "experience.bin").then(|| g.parse::<u32>().ok())
+            })
+            .flatten();
+        if generation.is_some() && generation != keep {
+            std::fs::remove_file(entry.path())
+                .with_context(|| format!("cannot remove {}", entry.path().display()))?;
+        }
+    }
+    Ok(())
 }
 
 /// `experience.bin`: what a learner using techniques beyond the paper's keeps besides its
@@ -307,8 +376,11 @@ fn write_experience(out: &Path, spec: &RunSpec, learner: &Learner) -> Result<()>
 
 /// Reads the `experience.bin` beside a run's `q.bin`, for a run of `spec`.
 pub fn read_experience(dir: &Path, spec: &RunSpec) -> Result<Experience> {
-    let path = dir.join(EXPERIENCE_FILE);
-    let bytes = std::fs::read(&path).with_context(|| {
+    read_experience_file(&dir.join(EXPERIENCE_FILE), spec)
+}
+
+fn read_experience_file(path: &Path, spec: &RunSpec) -> Result<Experience> {
+    let bytes = std::fs::read(path).with_context(|| {
         format!(
             "cannot read {}: a run with {} keeps its experience there",
             path.display(),
