@@ -64,16 +64,16 @@ pub struct TrainArgs {
     #[arg(long)]
     threshold: Option<f32>,
     /// Transformer layers.
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = TransformerConfig::default().layers)]
     layers: usize,
     /// Transformer embedding width.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = TransformerConfig::default().width)]
     width: usize,
     /// Transformer attention heads.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = TransformerConfig::default().heads)]
     heads: usize,
-    /// Transformer context, in tokens.
-    #[arg(long, default_value_t = 16)]
+    /// Transformer context, in tokens (state, action, … ending with the pair asked about).
+    #[arg(long, default_value_t = TransformerConfig::default().context)]
     context: usize,
     /// Replace --out if it exists.
     #[arg(long)]

@@ -2,7 +2,7 @@
 //! its file form (safetensors, with the kind, table size, configuration and training figures in
 //! the metadata).
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use candle_core::Device;
 use serde::{Deserialize, Serialize};
@@ -15,7 +15,15 @@ use crate::transformer::{Transformer, TransformerConfig};
 
 /// What the file's `format` metadata says of every model file.
 const FORMAT: &str = "tabletop-affordance-model";
-const VERSION: &str = "1";
+
+/// The file format's version, per kind: a transformer of version 1 was trained while its
+/// layer norms and attention softmax passed no gradient back (only its output layer learned).
+fn version(kind: ModelKind) -> &'static str {
+    match kind {
+        ModelKind::Mlp => "1",
+        ModelKind::Transformer => "2",
+    }
+}
 
 /// Pairs per forward pass when a model is asked many at once.
 const BATCH: usize = 4096;
@@ -221,17 +229,34 @@ impl AffordanceModel {
 
     /// The model file: tensors in safetensors form, the info in its metadata.
     pub fn to_bytes(&self) -> Result<Vec<u8>, ModelError> {
-        let mut metadata = HashMap::new();
-        metadata.insert("format".to_string(), FORMAT.to_string());
-        metadata.insert("version".to_string(), VERSION.to_string());
-        metadata.insert(
-            "info".to_string(),
-            serde_json::to_string(&self.info).expect("serializable"),
-        );
+        let metadata: HashMap<String, String> = [
+            ("format", FORMAT.to_string()),
+            ("version", version(self.info.kind).to_string()),
+            (
+                "info",
+                serde_json::to_string(&self.info).expect("serializable"),
+            ),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        // safetensors writes the metadata in the HashMap's (random) order: put it in key order
+        // afterwards, so that the same model always makes the same bytes.
+        let hashed = serde_json::to_string(&metadata).expect("serializable");
+        let sorted = serde_json::to_string(&metadata.iter().collect::<BTreeMap<_, _>>())
+            .expect("serializable");
         let named = self.params.named();
         let views = named.iter().map(|(n, t)| (n.as_str(), t));
-        safetensors::serialize(views, Some(metadata))
-            .map_err(|e| ModelError::File(format!("cannot serialize the model: {e}")))
+        let mut bytes = safetensors::serialize(views, Some(metadata))
+            .map_err(|e| ModelError::File(format!("cannot serialize the model: {e}")))?;
+        let at = 8 + r#"{"__metadata__":"#.len();
+        let span = at..at + hashed.len();
+        assert!(
+            bytes.get(span.clone()) == Some(hashed.as_bytes()) && sorted.len() == hashed.len(),
+            "safetensors header layout"
+        );
+        bytes[span].copy_from_slice(sorted.as_bytes());
+        Ok(bytes)
     }
 
     /// Reads a model file; `bytes` of anything else is refused with what was expected.
@@ -247,12 +272,6 @@ impl AffordanceModel {
         if metadata.get("format").map(String::as_str) != Some(FORMAT) {
             return Err(not_ours("its metadata has no `format` of ours".into()));
         }
-        if metadata.get("version").map(String::as_str) != Some(VERSION) {
-            return Err(ModelError::File(format!(
-                "model format version {:?} is not supported: expected {VERSION}",
-                metadata.get("version")
-            )));
-        }
         let info_text = metadata.get("info").cloned().unwrap_or_default();
         let value: serde_json::Value = serde_json::from_str(&info_text)
             .map_err(|e| ModelError::File(format!("its `info` metadata is not JSON: {e}")))?;
@@ -266,6 +285,21 @@ impl AffordanceModel {
         }
         let info: ModelInfo = serde_json::from_value(value)
             .map_err(|e| ModelError::File(format!("its `info` metadata is not valid: {e}")))?;
+        let expected = version(info.kind);
+        match metadata.get("version").map(String::as_str) {
+            Some(v) if v == expected => {}
+            Some("1") if info.kind == ModelKind::Transformer => {
+                return Err(ModelError::File(
+                    "it is a transformer of model format version 1, trained while only its output layer could learn: train it again with `tabletop affordances train --model transformer` (format version 2)".into(),
+                ));
+            }
+            v => {
+                return Err(ModelError::File(format!(
+                    "model format version {v:?} is not supported for a {}: expected {expected}",
+                    info.kind.name()
+                )));
+            }
+        }
         let grid = Grid::new(info.width, info.height)
             .map_err(|e| ModelError::File(format!("its table size is not valid: {e}")))?;
         if !(0.0..=1.0).contains(&info.threshold) {

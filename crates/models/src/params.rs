@@ -24,6 +24,24 @@ enum Source {
     Loaded(HashMap<String, Tensor>),
 }
 
+/// Layer normalisation over the last dimension, made of differentiable tensor ops: candle_nn's
+/// `LayerNorm` runs a fused kernel with no backward pass on contiguous input, which would
+/// silently stop every gradient at it.
+pub struct LayerNorm {
+    weight: Tensor,
+    bias: Tensor,
+}
+
+impl candle_core::Module for LayerNorm {
+    fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
+        let x = x.broadcast_sub(&x.mean_keepdim(candle_core::D::Minus1)?)?;
+        let variance = x.sqr()?.mean_keepdim(candle_core::D::Minus1)?;
+        x.broadcast_div(&(variance + 1e-5)?.sqrt()?)?
+            .broadcast_mul(&self.weight)?
+            .broadcast_add(&self.bias)
+    }
+}
+
 pub struct Params {
     source: Source,
     /// Every parameter, in creation order, with its name.
@@ -100,14 +118,10 @@ impl Params {
         Ok(candle_nn::Linear::new(w, Some(b)))
     }
 
-    pub fn layer_norm(
-        &mut self,
-        name: &str,
-        width: usize,
-    ) -> Result<candle_nn::LayerNorm, ModelError> {
-        let w = self.tensor(&format!("{name}.weight"), &[width], Init::Ones)?;
-        let b = self.tensor(&format!("{name}.bias"), &[width], Init::Zeros)?;
-        Ok(candle_nn::LayerNorm::new(w, b, 1e-5))
+    pub fn layer_norm(&mut self, name: &str, width: usize) -> Result<LayerNorm, ModelError> {
+        let weight = self.tensor(&format!("{name}.weight"), &[width], Init::Ones)?;
+        let bias = self.tensor(&format!("{name}.bias"), &[width], Init::Zeros)?;
+        Ok(LayerNorm { weight, bias })
     }
 
     /// Checks that a loaded file held nothing more than the model uses.

@@ -15,7 +15,7 @@ use tabletop_grid::{Action, Grid, StateCode};
 
 use crate::error::ModelError;
 use crate::features::{action_features, state_features, state_width};
-use crate::params::{Init, Params};
+use crate::params::{Init, LayerNorm, Params};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -25,7 +25,8 @@ pub struct TransformerConfig {
     /// Embedding width.
     pub width: usize,
     pub heads: usize,
-    /// Longest token sequence the model reads.
+    /// Longest token sequence the model reads: training windows end on the queried (state,
+    /// action) after up to (context − 3) / 2 earlier steps.
     pub context: usize,
 }
 
@@ -35,7 +36,9 @@ impl Default for TransformerConfig {
             layers: 6,
             width: 64,
             heads: 4,
-            context: 16,
+            // One earlier step: the domain is Markov, and longer windows only cost time (7 or 16
+            // tokens on 3x2: no more accurate, 1.4 and 2.6 times slower).
+            context: 5,
         }
     }
 }
@@ -79,10 +82,10 @@ impl Token {
 }
 
 struct Block {
-    norm1: candle_nn::LayerNorm,
+    norm1: LayerNorm,
     qkv: candle_nn::Linear,
     projection: candle_nn::Linear,
-    norm2: candle_nn::LayerNorm,
+    norm2: LayerNorm,
     expand: candle_nn::Linear,
     contract: candle_nn::Linear,
 }
@@ -93,7 +96,7 @@ pub struct Transformer {
     embed: candle_nn::Linear,
     position: Tensor,
     blocks: Vec<Block>,
-    norm: candle_nn::LayerNorm,
+    norm: LayerNorm,
     /// Every head in one layer: kind (3), dirty flags (n), arm, cup, sponge cells (n each),
     /// held (3), action (actions).
     head: candle_nn::Linear,
@@ -136,8 +139,12 @@ pub struct Batch {
 
 struct Targets {
     kind: Tensor,
-    /// Whether position t has a next token (in the window and not withheld), as its weight.
+    /// Weight of the kind prediction at position t when it is not a decision: 1 where t has a
+    /// next token (in the window and not withheld), else 0.
     valid: Tensor,
+    /// Weight of the decision at position t (FAILED or not after the window's last action):
+    /// `failure_weight` for FAILED, 1 for a state, 0 elsewhere.
+    decision: Tensor,
     is_state: Tensor,
     is_action: Tensor,
     dirty: Tensor,
@@ -216,8 +223,9 @@ impl Transformer {
     }
 
     /// Windows of tokens as a batch. Each window is (tokens, how many of its next-token targets
-    /// count: targets past it are withheld); windows shorter than the longest are padded at the
-    /// end, which the causal mask keeps from the earlier positions.
+    /// count: targets past it are withheld), and for training ends on a decision: its last
+    /// action, then FAILED or a state. Windows shorter than the longest are padded at the end,
+    /// which the causal mask keeps from the earlier positions.
     /// `failure_weight`, for a training batch: how much a FAILED target counts against another
     /// token's (failures are rare in experience, and missing one is the costly error).
     pub fn batch(
@@ -262,6 +270,7 @@ impl Transformer {
         let count = windows.len() * length;
         let mut kind = vec![0u32; count];
         let mut valid = vec![0f32; count];
+        let mut decision = vec![0f32; count];
         let mut is_state = vec![0f32; count];
         let mut is_action = vec![0f32; count];
         let mut dirty = vec![0f32; count * n];
@@ -273,11 +282,17 @@ impl Transformer {
                 let i = row * length + t;
                 let next = window[t + 1];
                 kind[i] = next.kind();
-                valid[i] = if next == Token::Failed {
-                    failure_weight
+                // Only the window's last action decides: earlier ones are history, always safe.
+                let decides = matches!(window[t], Token::Action(_)) && t + 2 == window.len();
+                if decides {
+                    decision[i] = if next == Token::Failed {
+                        failure_weight
+                    } else {
+                        1.0
+                    };
                 } else {
-                    1.0
-                };
+                    valid[i] = 1.0;
+                }
                 match next {
                     Token::State(code) => {
                         is_state[i] = 1.0;
@@ -307,6 +322,7 @@ impl Transformer {
         Ok(Targets {
             kind: Tensor::from_vec(kind, count, dev)?,
             valid: Tensor::from_vec(valid, count, dev)?,
+            decision: Tensor::from_vec(decision, count, dev)?,
             is_state: Tensor::from_vec(is_state, count, dev)?,
             is_action: Tensor::from_vec(is_action, count, dev)?,
             dirty: Tensor::from_vec(dirty, (count, n), dev)?,
@@ -325,10 +341,15 @@ impl Transformer {
         let (b, t, d) = (batch.rows, batch.length, self.config.width);
         let h = self.config.heads;
         let dh = d / h;
+        // Rows of (b·t, width) between attentions: a linear layer on a 3-d input broadcasts its
+        // weight over the batch, and candle sums that weight's gradient back slowly.
+        let inputs = batch.inputs.reshape((b * t, ()))?;
         let mut x = self
             .embed
-            .forward(&batch.inputs)?
-            .broadcast_add(&self.position.narrow(0, 0, t)?)?;
+            .forward(&inputs)?
+            .reshape((b, t, d))?
+            .broadcast_add(&self.position.narrow(0, 0, t)?)?
+            .reshape((b * t, d))?;
         // Causal mask: position i attends to positions ≤ i only.
         let mask: Vec<f32> = (0..t * t)
             .map(|i| {
@@ -348,17 +369,21 @@ impl Transformer {
             let k = qkv.get(1)?.contiguous()?;
             let v = qkv.get(2)?.contiguous()?;
             let scores = (q.matmul(&k.t()?)? * scale)?.broadcast_add(&mask)?;
-            let attention = candle_nn::ops::softmax_last_dim(&scores)?;
-            let y = attention.matmul(&v)?.transpose(1, 2)?.reshape((b, t, d))?;
+            // Not `softmax_last_dim`: that fused kernel has no backward pass.
+            let attention = candle_nn::ops::softmax(&scores, D::Minus1)?;
+            let y = attention.matmul(&v)?.transpose(1, 2)?.reshape((b * t, d))?;
             x = (x + block.projection.forward(&y)?)?;
-            let m = block.expand.forward(&block.norm2.forward(&x)?)?.gelu()?;
+            // SiLU, not GELU: as accurate here, and GELU's tanh took 40% of a training step.
+            let m = block.expand.forward(&block.norm2.forward(&x)?)?.silu()?;
             x = (&x + block.contract.forward(&m)?)?;
         }
         let x = self.norm.forward(&x)?;
-        Ok(self.head.forward(&x)?.reshape((b * t, ()))?)
+        Ok(self.head.forward(&x)?)
     }
 
-    /// The mean next-token loss of a training batch.
+    /// The loss of a training batch: the decisions' weighted mean cross-entropy (FAILED or a
+    /// state after each window's last action: the affordance) plus the mean next-token loss of
+    /// every other prediction, each averaged on its own so that the rare decision is not drowned.
     pub fn loss(&self, batch: &Batch) -> Result<Tensor, ModelError> {
         let targets = batch.targets.as_ref().expect("a training batch");
         let out = self.forward(batch)?;
@@ -373,10 +398,9 @@ impl Transformer {
             let total = (mask.sum_all()?.to_scalar::<f32>()? as f64).max(1.0);
             Ok(((values * mask)?.sum_all()? / total)?)
         };
-        let kind = masked_mean(
-            &picked(layout.kind(), &targets.kind)?.neg()?,
-            &targets.valid,
-        )?;
+        let kind_loss = picked(layout.kind(), &targets.kind)?.neg()?;
+        let decision = masked_mean(&kind_loss, &targets.decision)?;
+        let kind = masked_mean(&kind_loss, &targets.valid)?;
         // The next state's parts: dirty flags (binary), cells and held object (categorical).
         let dirty_logits = part(layout.dirty())?;
         let dirty = binary_cross_entropy(&dirty_logits, &targets.dirty)?.mean(1)?;
@@ -390,7 +414,7 @@ impl Transformer {
             &picked(layout.action(), &targets.action)?.neg()?,
             &targets.is_action,
         )?;
-        Ok(((kind + state)? + action)?)
+        Ok((((decision + kind)? + state)? + action)?)
     }
 
     /// The probability that FAILED follows each (state, action), read with no history: the

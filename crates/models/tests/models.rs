@@ -102,7 +102,8 @@ fn a_model_file_round_trips_and_training_is_repeatable() {
     assert_eq!(weights(&back), weights(&a));
     assert_eq!(back.info, a.info);
     assert_eq!(back.tabulate().unwrap(), a.tabulate().unwrap());
-    assert!(bytes_b.len() == bytes_a.len());
+    // The metadata is written in key order, so the same training writes the same bytes.
+    assert!(bytes_a == bytes_b);
 }
 
 #[test]
@@ -132,6 +133,67 @@ fn a_small_transformer_trains_and_round_trips() {
     let back = AffordanceModel::from_bytes(&model.to_bytes().unwrap()).unwrap();
     assert_eq!(back.kind(), ModelKind::Transformer);
     assert_eq!(back.tabulate().unwrap(), model.tabulate().unwrap());
+    let again = train(ModelKind::Transformer, &data, &config, &mut |_, _| {}).unwrap();
+    assert!(again.to_bytes().unwrap() == model.to_bytes().unwrap());
+}
+
+fn small_transformer(steps: usize) -> TrainConfig {
+    let mut config = TrainConfig::default_for(ModelKind::Transformer);
+    config.steps = steps;
+    config.network = serde_json::to_value(TransformerConfig {
+        layers: 2,
+        width: 32,
+        heads: 2,
+        context: 5,
+    })
+    .unwrap();
+    config
+}
+
+#[test]
+fn the_transformer_learns_held_out_states_of_2x2() {
+    let data = dataset(2, 2, 300);
+    let config = small_transformer(600);
+    let model = train(ModelKind::Transformer, &data, &config, &mut |_, _| {}).unwrap();
+    let c = evaluate(&model, &data, config.split).unwrap().held_out;
+    assert!(
+        c.accuracy() >= 0.95 && c.precision() >= 0.9 && c.recall() >= 0.9,
+        "{c:?}"
+    );
+}
+
+#[test]
+fn every_transformer_parameter_learns() {
+    // candle's fused layer norm and softmax pass no gradient back: a model built on them
+    // trains its output layer only.
+    let data = dataset(3, 1, 50);
+    let mut config = small_transformer(3);
+    // Without weight decay, which would move even a weight that no gradient reaches.
+    config.weight_decay = 0.0;
+    let trained = train(ModelKind::Transformer, &data, &config, &mut |_, _| {}).unwrap();
+    let fresh = AffordanceModel::fresh(
+        ModelKind::Transformer,
+        data.grid,
+        config.network.clone(),
+        config.seed,
+    )
+    .unwrap();
+    let tensors = |m: &AffordanceModel| {
+        candle_core::safetensors::load_buffer(&m.to_bytes().unwrap(), &candle_core::Device::Cpu)
+            .unwrap()
+    };
+    let (before, after) = (tensors(&fresh), tensors(&trained));
+    assert_eq!(before.len(), after.len());
+    for (name, t) in &before {
+        let change = (t - &after[name]).unwrap().abs().unwrap();
+        // The query, key and value thirds of an attention's weight each (the softmax's gradient
+        // reaches the first two only).
+        let parts = if name.ends_with("qkv.weight") { 3 } else { 1 };
+        for part in change.chunk(parts, 0).unwrap() {
+            let sum = part.sum_all().unwrap().to_scalar::<f32>().unwrap();
+            assert!(sum > 0.0, "`{name}` did not change in training");
+        }
+    }
 }
 
 #[test]
@@ -226,4 +288,20 @@ fn files_that_are_not_models_are_refused() {
         err(wide.as_bytes())
     );
     let _ = Grid::new(3, 1);
+    // A transformer of format version 1, from before its layers could learn.
+    let model = train(
+        ModelKind::Transformer,
+        &data,
+        &small_transformer(1),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let text = unsafe { String::from_utf8_unchecked(model.to_bytes().unwrap()) };
+    let old = text.replacen("\"version\":\"2\"", "\"version\":\"1\"", 1);
+    assert_ne!(old, text);
+    assert!(
+        err(old.as_bytes()).contains("transformer of model format version 1"),
+        "{}",
+        err(old.as_bytes())
+    );
 }
