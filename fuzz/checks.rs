@@ -12,8 +12,11 @@ use tabletop_models::{AffordanceModel, Dataset};
 use tabletop_runs::RunConfig;
 use tabletop_runs::train::Progress;
 
+/// What a target checks of one input.
+pub type Check = fn(&[u8]);
+
 /// Every target, by name, as the fuzz binaries and the corpus folders are named.
-pub const TARGETS: [(&str, fn(&[u8])); 10] = [
+pub const TARGETS: [(&str, Check); 10] = [
     ("scene_toml", scene_toml),
     ("urdf", urdf),
     ("checkpoint", checkpoint),
@@ -56,7 +59,9 @@ pub fn urdf(data: &[u8]) {
 
 /// A Q-table checkpoint (`q.bin`): what is read is written back to the same table.
 pub fn checkpoint(data: &[u8]) {
-    let Ok(c) = Checkpoint::from_bytes(data) else { return };
+    let Ok(c) = Checkpoint::from_bytes(data) else {
+        return;
+    };
     let again = Checkpoint::from_bytes(&c.to_bytes()).expect("a written checkpoint reads back");
     assert_eq!(again.grid, c.grid);
     let bits = |c: &Checkpoint| -> Vec<(u64, Vec<u32>)> {
@@ -75,9 +80,13 @@ pub fn experience(data: &[u8]) {
         data.get(i..i + 4)
             .map(|b| u32::from_le_bytes(b.try_into().unwrap()))
     };
-    let (Some(w), Some(h)) = (word(12), word(16)) else { return };
+    let (Some(w), Some(h)) = (word(12), word(16)) else {
+        return;
+    };
     let Ok(grid) = Grid::new(w, h) else { return };
-    let Ok(e) = Experience::from_bytes(data, &grid, Techniques::BEST, 100) else { return };
+    let Ok(e) = Experience::from_bytes(data, &grid, Techniques::BEST, 100) else {
+        return;
+    };
     let bytes = e.to_bytes(&grid);
     let again = Experience::from_bytes(&bytes, &grid, Techniques::BEST, 100)
         .expect("a written experience reads back");
@@ -87,7 +96,9 @@ pub fn experience(data: &[u8]) {
 /// A learned model (`.safetensors`): read, asked about a few pairs, written back to the same
 /// bytes once normalised.
 pub fn model(data: &[u8]) {
-    let Ok(m) = AffordanceModel::from_bytes(data) else { return };
+    let Ok(m) = AffordanceModel::from_bytes(data) else {
+        return;
+    };
     let grid = m.grid();
     let pairs: Vec<_> = (0..grid.state_count().min(4))
         .map(|s| (StateCode(s), tabletop_grid::Action::GoLeft))
@@ -117,7 +128,9 @@ pub fn dataset(data: &[u8]) {
 /// A resume state (`progress.json`): what is read is written back to the same state.
 pub fn progress(data: &[u8]) {
     let Some(text) = text(data) else { return };
-    let Ok(p) = Progress::parse(text, "progress.json") else { return };
+    let Ok(p) = Progress::parse(text, "progress.json") else {
+        return;
+    };
     let again = Progress::parse(&p.to_json(), "progress.json").expect("it reads back");
     assert_eq!(again, p);
 }
@@ -126,7 +139,9 @@ pub fn progress(data: &[u8]) {
 /// the same text the second time.
 pub fn config(data: &[u8]) {
     let Some(text) = text(data) else { return };
-    let Ok((c, _)) = RunConfig::parse(text, "config.toml") else { return };
+    let Ok((c, _)) = RunConfig::parse(text, "config.toml") else {
+        return;
+    };
     let toml = c.to_toml();
     let (again, _) = RunConfig::parse(&toml, "config.toml").expect("a written config reads back");
     assert_eq!(again.to_toml(), toml);
@@ -137,7 +152,9 @@ pub fn state_code(data: &[u8]) {
     let (Some(&w), Some(&h), Some(code)) = (data.first(), data.get(1), data.get(2..10)) else {
         return;
     };
-    let Ok(grid) = Grid::new(w as u32, h as u32) else { return };
+    let Ok(grid) = Grid::new(w as u32, h as u32) else {
+        return;
+    };
     let code = StateCode(u64::from_le_bytes(code.try_into().unwrap()));
     // Decoding checks the fields, not reachability (Table III counts every code).
     if let Ok(state) = grid.decode(code) {
@@ -156,7 +173,9 @@ pub fn run_file(data: &[u8]) {
     else {
         return;
     };
-    let Some(digest) = tabletop_runs::sweep::parse_run(text, key) else { return };
+    let Some(digest) = tabletop_runs::sweep::parse_run(text, key) else {
+        return;
+    };
     let again = tabletop_runs::sweep::parse_run(&tabletop_runs::sweep::run_text(key, &digest), key);
     assert_eq!(again, Some(digest));
 }

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{ok, path, temp, tabletop};
+use common::{ok, path, tabletop, temp};
 
 /// `train --force` over a finished run that then fails to write a file (here `curve.png`, made a
 /// folder that a file cannot replace, as a full disk fails a write) exits non-zero and leaves no
@@ -11,19 +11,38 @@ use common::{ok, path, temp, tabletop};
 fn a_replacement_that_fails_part_way_leaves_no_completion_mark() {
     let dir = temp();
     let out = path(dir.path(), "run");
-    ok(&["train", "--scene", "scenes/3x1.toml", "--episodes", "20", "--out", &out]);
+    ok(&[
+        "train",
+        "--scene",
+        "scenes/3x1.toml",
+        "--episodes",
+        "20",
+        "--out",
+        &out,
+    ]);
     let run = dir.path().join("run");
     assert!(run.join("summary.json").exists());
     std::fs::remove_file(run.join("curve.png")).unwrap();
     std::fs::create_dir_all(run.join("curve.png").join("blocker")).unwrap();
     let failed = tabletop(&[
-        "train", "--scene", "scenes/3x1.toml", "--episodes", "20", "--seed", "3", "--force",
-        "--out", &out,
+        "train",
+        "--scene",
+        "scenes/3x1.toml",
+        "--episodes",
+        "20",
+        "--seed",
+        "3",
+        "--force",
+        "--out",
+        &out,
     ]);
     assert!(!failed.status.success());
     let stderr = String::from_utf8_lossy(&failed.stderr);
     assert!(stderr.contains("curve.png"), "{stderr}");
-    assert!(!run.join("summary.json").exists(), "the old run's mark is left");
+    assert!(
+        !run.join("summary.json").exists(),
+        "the old run's mark is left"
+    );
 }
 
 /// A second run on a folder a live run holds is refused with a message naming the first; the
@@ -36,24 +55,62 @@ fn a_second_run_on_a_held_folder_is_refused_and_a_killed_runs_lock_is_not() {
     let lock = dir.path().join("run").join(".tabletop.lock");
     // A live holder: this test's own process.
     std::fs::write(&lock, std::process::id().to_string()).unwrap();
-    let refused = tabletop(&["train", "--scene", "scenes/3x1.toml", "--episodes", "5", "--out", &out]);
+    let refused = tabletop(&[
+        "train",
+        "--scene",
+        "scenes/3x1.toml",
+        "--episodes",
+        "5",
+        "--out",
+        &out,
+    ]);
     assert_eq!(refused.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&refused.stderr);
-    assert!(stderr.contains(&format!("process {}", std::process::id())), "{stderr}");
-    assert!(!dir.path().join("run").join("config.toml").exists(), "it wrote into a held folder");
+    assert!(
+        stderr.contains(&format!("process {}", std::process::id())),
+        "{stderr}"
+    );
+    assert!(
+        !dir.path().join("run").join("config.toml").exists(),
+        "it wrote into a held folder"
+    );
     // A holder that is gone: a child that has exited.
     let mut child = std::process::Command::new("true").spawn().unwrap();
     let gone = child.id();
     child.wait().unwrap();
     std::fs::write(&lock, gone.to_string()).unwrap();
-    ok(&["train", "--scene", "scenes/3x1.toml", "--episodes", "5", "--out", &out]);
+    ok(&[
+        "train",
+        "--scene",
+        "scenes/3x1.toml",
+        "--episodes",
+        "5",
+        "--out",
+        &out,
+    ]);
     assert!(dir.path().join("run").join("summary.json").exists());
     assert!(!lock.exists(), "the lock outlives the run");
     // The same for reproduce.
     let sweep = path(dir.path(), "sweep");
     std::fs::create_dir_all(dir.path().join("sweep")).unwrap();
-    std::fs::write(dir.path().join("sweep").join(".tabletop.lock"), std::process::id().to_string()).unwrap();
-    let refused = tabletop(&["reproduce", "--sizes", "3x1", "--seeds", "1", "--episodes", "5", "--learned", "none", "--out", &sweep]);
+    std::fs::write(
+        dir.path().join("sweep").join(".tabletop.lock"),
+        std::process::id().to_string(),
+    )
+    .unwrap();
+    let refused = tabletop(&[
+        "reproduce",
+        "--sizes",
+        "3x1",
+        "--seeds",
+        "1",
+        "--episodes",
+        "5",
+        "--learned",
+        "none",
+        "--out",
+        &sweep,
+    ]);
     assert_eq!(refused.status.code(), Some(2));
 }
 
@@ -65,8 +122,20 @@ fn a_train_killed_at_any_moment_resumes_to_the_uninterrupted_result() {
     let dir = temp();
     let args = |out: &str| -> Vec<String> {
         [
-            "train", "--scene", "scenes/3x1.toml", "--affordances", "oracle", "--best",
-            "--episodes", "400", "--checkpoint-every", "3", "--seed", "4", "--out", out,
+            "train",
+            "--scene",
+            "scenes/3x1.toml",
+            "--affordances",
+            "oracle",
+            "--best",
+            "--episodes",
+            "400",
+            "--checkpoint-every",
+            "3",
+            "--seed",
+            "4",
+            "--out",
+            out,
         ]
         .map(String::from)
         .to_vec()
@@ -86,7 +155,9 @@ fn a_train_killed_at_any_moment_resumes_to_the_uninterrupted_result() {
             .spawn()
             .unwrap();
         // Kill points spread over the run's life (start-up, checkpoints, the final writes).
-        std::thread::sleep(std::time::Duration::from_micros(500 + point * 1700 % 40_000));
+        std::thread::sleep(std::time::Duration::from_micros(
+            500 + point * 1700 % 40_000,
+        ));
         child.kill().unwrap();
         child.wait().unwrap();
         let folder = dir.path().join(format!("killed{point}"));
@@ -97,7 +168,10 @@ fn a_train_killed_at_any_moment_resumes_to_the_uninterrupted_result() {
             if !again.status.success() {
                 let stderr = String::from_utf8_lossy(&again.stderr);
                 assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
-                assert!(!folder.join("progress.json").exists(), "a save it cannot resume: {stderr}");
+                assert!(
+                    !folder.join("progress.json").exists(),
+                    "a save it cannot resume: {stderr}"
+                );
                 nothing_saved += 1;
                 continue;
             }
@@ -105,7 +179,10 @@ fn a_train_killed_at_any_moment_resumes_to_the_uninterrupted_result() {
         }
         let same = std::fs::read(folder.join("episodes.csv")).unwrap() == expected_csv
             && std::fs::read(folder.join("q.bin")).unwrap() == expected_q;
-        assert!(same, "kill point {point}: the resumed run's files differ from the uninterrupted run's");
+        assert!(
+            same,
+            "kill point {point}: the resumed run's files differ from the uninterrupted run's"
+        );
         let left: Vec<_> = std::fs::read_dir(&folder)
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -113,6 +190,11 @@ fn a_train_killed_at_any_moment_resumes_to_the_uninterrupted_result() {
             .collect();
         assert!(left.is_empty(), "kill point {point}: left behind {left:?}");
     }
-    eprintln!("kill points: {resumed} resumed, {nothing_saved} before the first save, {finished} after the end");
-    assert!(resumed > 0, "no kill point fell inside the run ({nothing_saved} before, {finished} after)");
+    eprintln!(
+        "kill points: {resumed} resumed, {nothing_saved} before the first save, {finished} after the end"
+    );
+    assert!(
+        resumed > 0,
+        "no kill point fell inside the run ({nothing_saved} before, {finished} after)"
+    );
 }

@@ -28,7 +28,10 @@ fn every_saved_fuzz_input_passes_its_target() {
     }
     // Every target has a seed corpus.
     for (name, _) in checks::TARGETS {
-        assert!(root.join("corpus").join(name).is_dir(), "no seed corpus for {name}");
+        assert!(
+            root.join("corpus").join(name).is_dir(),
+            "no seed corpus for {name}"
+        );
     }
     assert!(replayed >= checks::TARGETS.len());
 }

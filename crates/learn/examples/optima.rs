@@ -8,7 +8,16 @@ use std::collections::{HashSet, VecDeque};
 use tabletop_grid::{Scene, Status};
 
 fn main() {
-    for (w, h) in [(3, 1), (4, 1), (5, 1), (6, 1), (7, 1), (2, 2), (3, 2), (3, 3)] {
+    for (w, h) in [
+        (3, 1),
+        (4, 1),
+        (5, 1),
+        (6, 1),
+        (7, 1),
+        (2, 2),
+        (3, 2),
+        (3, 3),
+    ] {
         let scene = Scene::paper(w, h).expect("a paper size");
         let grid = &scene.grid;
         let start = scene.initial_state(0);

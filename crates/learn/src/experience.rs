@@ -265,8 +265,16 @@ impl Experience {
             let q_next = if step.terminated {
                 0.0
             } else {
-                choice =
-                    self.choose(q, policy, mode, s_next, record.steps, &grid, affordances, rng);
+                choice = self.choose(
+                    q,
+                    policy,
+                    mode,
+                    s_next,
+                    record.steps,
+                    &grid,
+                    affordances,
+                    rng,
+                );
                 q.get(s_next, choice.action)
             };
             let delta = r + gamma * q_next - q.get(s, a);
@@ -295,7 +303,14 @@ impl Experience {
     /// With the guided search, a state seen for the first time (the model grew past `known`
     /// states) gets `Q(s, ·) = r/(1 − γ)`, the value of looping forever: the greedy choice then
     /// keeps to known routes, and exploring is the search's job.
-    fn initialise_new(&self, q: &mut QTable, known: usize, s: StateCode, all: ActionMask, gamma: f32) {
+    fn initialise_new(
+        &self,
+        q: &mut QTable,
+        known: usize,
+        s: StateCode,
+        all: ActionMask,
+        gamma: f32,
+    ) {
         if self.guided() && self.model.len() > known {
             for a in all.iter() {
                 *q.value_mut(s, a) = loop_value(gamma);
@@ -407,9 +422,7 @@ impl Experience {
         let model = &self.model;
         let mut greedy_set = |m: &Model, i: StateIndex| match mode {
             Mode::Explore => all,
-            Mode::Shield | Mode::Adaptive => {
-                shielded(affordances, m, mode, all).afforded_at(m, i)
-            }
+            Mode::Shield | Mode::Adaptive => shielded(affordances, m, mode, all).afforded_at(m, i),
         };
         let i = model.find(s).expect("the state was just seen");
         if model.state(i).outcome(a).is_some() {

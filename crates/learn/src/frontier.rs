@@ -108,12 +108,9 @@ impl Frontier {
             self.route.clear(); // the world did not do what the model said: plan again
         }
         let pairs = model.pairs();
-        if self
-            .exhausted
-            .is_some_and(|(p, left, f, k)| {
-                p == pairs && steps_left <= left && f == forbidden_too && k == target.key()
-            })
-        {
+        if self.exhausted.is_some_and(|(p, left, f, k)| {
+            p == pairs && steps_left <= left && f == forbidden_too && k == target.key()
+        }) {
             return None;
         }
         let mut reaches = vec![Reach::Afforded];
@@ -285,9 +282,27 @@ mod tests {
         // With the untried actions at 2 forbidden, nothing is in reach unless forbidden ones
         // may be tried.
         let mut shielded = |m: &Model, s: StateIndex| m.state(s).tried;
-        let a = frontier.next(&model, start, 10, all, &mut shielded, false, Target::Deepest, &mut rng);
+        let a = frontier.next(
+            &model,
+            start,
+            10,
+            all,
+            &mut shielded,
+            false,
+            Target::Deepest,
+            &mut rng,
+        );
         assert_eq!(a, None);
-        let a = frontier.next(&model, start, 10, all, &mut shielded, true, Target::Deepest, &mut rng);
+        let a = frontier.next(
+            &model,
+            start,
+            10,
+            all,
+            &mut shielded,
+            true,
+            Target::Deepest,
+            &mut rng,
+        );
         assert_eq!(a, Some(Action::GoRight));
     }
 
@@ -301,7 +316,11 @@ mod tests {
         model.see(StateCode(0), 0);
         for s in 0..3u64 {
             for a in all.iter().filter(|&a| a != Action::Clean) {
-                let to = if a == Action::GoRight && s < 2 { s + 1 } else { s };
+                let to = if a == Action::GoRight && s < 2 {
+                    s + 1
+                } else {
+                    s
+                };
                 model.observe(StateCode(s), a, &moved(to));
             }
         }
@@ -314,7 +333,16 @@ mod tests {
                 estimate: &estimate,
                 key: 0,
             };
-            Frontier::new().next(&model, start, steps_left, all, &mut afforded, false, target, &mut rng)
+            Frontier::new().next(
+                &model,
+                start,
+                steps_left,
+                all,
+                &mut afforded,
+                false,
+                target,
+                &mut rng,
+            )
         };
         // 0 + 4, 1 + 5, 2 + 1: to state 2.
         assert_eq!(go([4.0, 5.0, 1.0], 10), Some(Action::GoRight));

@@ -20,7 +20,13 @@ pub struct StepsEstimate {
 fn features(grid: &Grid, code: StateCode, flags: &mut [u8], out: &mut Vec<usize>) {
     grid.write_features(code, flags);
     out.clear();
-    out.extend(flags.iter().enumerate().filter(|(_, f)| **f == 1).map(|(i, _)| i));
+    out.extend(
+        flags
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| **f == 1)
+            .map(|(i, _)| i),
+    );
     out.push(flags.len());
 }
 
@@ -124,7 +130,10 @@ mod tests {
         let mut a = vec![1.0, 3.0, 2.0, 1.0];
         let mut b = vec![5.0, 3.0];
         let x = solve(&mut a, &mut b, 2);
-        assert!((x[0] - 0.8).abs() < 1e-12 && (x[1] - 1.4).abs() < 1e-12, "{x:?}");
+        assert!(
+            (x[0] - 0.8).abs() < 1e-12 && (x[1] - 1.4).abs() < 1e-12,
+            "{x:?}"
+        );
     }
 
     /// Two known states, one cleaned cell apart, 3 and 1 steps from the goal: the fit gives
@@ -143,9 +152,17 @@ mod tests {
         let (far, near) = (grid.encode(&state(0b111)), grid.encode(&state(0b110)));
         let mut model = Model::new();
         model.see(far, 0);
-        model.observe(far, Action::Clean, &test_step(near.0, -0.01, Status::Running));
+        model.observe(
+            far,
+            Action::Clean,
+            &test_step(near.0, -0.01, Status::Running),
+        );
         let final_code = grid.encode(&state(0));
-        model.observe(near, Action::Clean, &test_step(final_code.0, 1.0, Status::Final));
+        model.observe(
+            near,
+            Action::Clean,
+            &test_step(final_code.0, 1.0, Status::Final),
+        );
         let to_goal = [3, 1, u32::MAX];
         let h = StepsEstimate::fit(&model, &grid, &to_goal).unwrap();
         assert!((h.steps(&grid, far) - 3.0).abs() < 1e-2);

@@ -254,7 +254,11 @@ fn the_guided_search_shortens_routes_with_fewer_failures() {
             .map(|seed| spec(scene, method.clone(), 1000, seed))
             .collect();
         let results = run_all(&specs, |_, r| {
-            let failures = r.records.iter().filter(|e| e.outcome == Outcome::Failed).count();
+            let failures = r
+                .records
+                .iter()
+                .filter(|e| e.outcome == Outcome::Failed)
+                .count();
             (r.evaluation.mean_std().mean, failures)
         });
         let n = results.len() as f64;

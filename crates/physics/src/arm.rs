@@ -41,15 +41,16 @@ impl ArmModel {
             message,
         };
         // A scene names the file: a device or a huge file would be read without end.
-        let meta = std::fs::metadata(path).map_err(|e| unreadable(format!("cannot read it: {e}")))?;
+        let meta =
+            std::fs::metadata(path).map_err(|e| unreadable(format!("cannot read it: {e}")))?;
         if !meta.is_file() || meta.len() > MAX_URDF_BYTES {
             return Err(unreadable(format!(
                 "it is not a regular file of at most {} MiB",
                 MAX_URDF_BYTES >> 20
             )));
         }
-        let text =
-            std::fs::read_to_string(path).map_err(|e| unreadable(format!("cannot read it: {e}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| unreadable(format!("cannot read it: {e}")))?;
         let mesh_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
         let mut model = ArmModel::from_str(&text, &source_name, &mesh_dir)?;
         model.resolve_meshes()?;
@@ -102,6 +103,26 @@ impl ArmModel {
             source_name: source_name.to_string(),
             message: format!("not a valid URDF: {e}"),
         })?;
+        // rapier3d-urdf looks joints' links up by name and panics on one that is missing.
+        for joint in &robot.joints {
+            for (role, link) in [("parent", &joint.parent.link), ("child", &joint.child.link)] {
+                if !robot.links.iter().any(|l| l.name == *link) {
+                    return Err(PhysicsError::Urdf {
+                        source_name: source_name.to_string(),
+                        message: format!(
+                            "joint `{}` names {role} link `{link}`, which it does not describe: its links are {}",
+                            joint.name,
+                            robot
+                                .links
+                                .iter()
+                                .map(|l| format!("`{}`", l.name))
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    });
+                }
+            }
+        }
         Ok(ArmModel {
             robot,
             mesh_dir: mesh_dir.to_path_buf(),

@@ -138,7 +138,10 @@ impl TrainingRun {
         })?;
         let progress = Progress::parse(&text, &progress_path.display().to_string())?;
         let (q_path, experience_path) = match progress.generation {
-            Some(g) => (out.join(checkpoint_file(g, "q")), out.join(checkpoint_file(g, "experience"))),
+            Some(g) => (
+                out.join(checkpoint_file(g, "q")),
+                out.join(checkpoint_file(g, "experience")),
+            ),
             None => (out.join("q.bin"), out.join(EXPERIENCE_FILE)),
         };
         let bytes =
@@ -243,9 +246,15 @@ impl TrainingRun {
         };
         let q_bytes = checkpoint.to_bytes();
         write_atomic(&self.out.join(checkpoint_file(generation, "q")), &q_bytes)?;
-        let experience = self.learner.experience().map(|e| e.to_bytes(&self.spec.scene.grid));
+        let experience = self
+            .learner
+            .experience()
+            .map(|e| e.to_bytes(&self.spec.scene.grid));
         if let Some(bytes) = &experience {
-            write_atomic(&self.out.join(checkpoint_file(generation, "experience")), bytes)?;
+            write_atomic(
+                &self.out.join(checkpoint_file(generation, "experience")),
+                bytes,
+            )?;
         }
         let progress = Progress {
             format: PROGRESS_FORMAT,
@@ -254,10 +263,7 @@ impl TrainingRun {
             records: self.records.clone(),
             generation: Some(generation),
         };
-        write_atomic(
-            &self.out.join(PROGRESS_FILE),
-            progress.to_json().as_bytes(),
-        )?;
+        write_atomic(&self.out.join(PROGRESS_FILE), progress.to_json().as_bytes())?;
         remove_checkpoint_files(&self.out, Some(generation))?;
         write_atomic(&self.out.join("q.bin"), &q_bytes)?;
         if let Some(bytes) = &experience {
