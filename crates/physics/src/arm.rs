@@ -123,6 +123,10 @@ impl ArmModel {
                 }
             }
         }
+        check_tree(&robot).map_err(|message| PhysicsError::Urdf {
+            source_name: source_name.to_string(),
+            message,
+        })?;
         Ok(ArmModel {
             robot,
             mesh_dir: mesh_dir.to_path_buf(),
@@ -255,6 +259,38 @@ impl ArmModel {
 
 /// The file a URDF mesh name refers to: relative to `dir`, absolute, `file://`, or
 /// `package://PACKAGE/PATH` (looked for as PATH or PACKAGE/PATH in `dir` and its parents).
+/// A URDF's joints must make its links a tree: each link the child of one joint at most, and
+/// none its own ancestor (k builds its chain of reference-counted nodes, which a loop leaks,
+/// and rapier3d-urdf orders joints from the roots).
+fn check_tree(robot: &urdf_rs::Robot) -> Result<(), String> {
+    let mut parent_of = std::collections::HashMap::new();
+    for joint in &robot.joints {
+        if let Some(first) = parent_of.insert(joint.child.link.as_str(), joint) {
+            return Err(format!(
+                "link `{}` is the child of two joints, `{}` and `{}`: a URDF's joints form a tree",
+                joint.child.link, first.name, joint.name
+            ));
+        }
+    }
+    for joint in &robot.joints {
+        // Walk up from the joint's parent: reaching its child again closes a loop.
+        let mut at = joint.parent.link.as_str();
+        for _ in 0..=robot.joints.len() {
+            if at == joint.child.link {
+                return Err(format!(
+                    "joint `{}` makes link `{}` its own ancestor: a URDF's joints form a tree",
+                    joint.name, joint.child.link
+                ));
+            }
+            match parent_of.get(at) {
+                Some(up) => at = up.parent.link.as_str(),
+                None => break,
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The largest URDF read: descriptions with meshes apart are kilobytes to a few megabytes.
 const MAX_URDF_BYTES: u64 = 64 << 20;
 
@@ -560,5 +596,45 @@ impl Arm {
     pub fn tool_velocity(&self, bodies: &RigidBodySet) -> Vector {
         let body = &bodies[self.tool_body];
         body.velocity_at_point(self.tool_pose(bodies).translation)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn urdf(joints: &str) -> String {
+        format!(
+            r#"<robot name="r"><link name="a"/><link name="b"/><link name="c"/>{joints}</robot>"#
+        )
+    }
+
+    fn joint(name: &str, parent: &str, child: &str) -> String {
+        format!(
+            r#"<joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/></joint>"#
+        )
+    }
+
+    fn refused(text: &str) -> String {
+        match ArmModel::from_str(text, "r.urdf", Path::new(".")) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("accepted: {text}"),
+        }
+    }
+
+    /// The inputs the urdf fuzz target found (rapier3d-urdf panicked on the first, k leaked on
+    /// the second) and their kin are refused with the joint and the link at fault.
+    #[test]
+    fn joints_that_do_not_make_a_tree_are_refused() {
+        let ok = urdf(&(joint("j1", "a", "b") + &joint("j2", "b", "c")));
+        assert!(ArmModel::from_str(&ok, "r.urdf", Path::new(".")).is_ok());
+        let missing = refused(&urdf(&joint("j1", "a", "z")));
+        assert!(missing.contains("joint `j1` names child link `z`"), "{missing}");
+        let own_parent = refused(&urdf(&joint("j1", "b", "b")));
+        assert!(own_parent.contains("joint `j1` makes link `b` its own ancestor"), "{own_parent}");
+        let looped = refused(&urdf(&(joint("j1", "a", "b") + &joint("j2", "b", "a"))));
+        assert!(looped.contains("its own ancestor"), "{looped}");
+        let two_parents = refused(&urdf(&(joint("j1", "a", "c") + &joint("j2", "b", "c"))));
+        assert!(two_parents.contains("link `c` is the child of two joints"), "{two_parents}");
     }
 }
