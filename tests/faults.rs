@@ -2,6 +2,8 @@
 
 mod common;
 
+use std::path::Path;
+
 use common::{ok, path, tabletop, temp};
 
 /// `train --force` over a finished run that then fails to write a file (here `curve.png`, made a
@@ -197,4 +199,63 @@ fn a_train_killed_at_any_moment_resumes_to_the_uninterrupted_result() {
         resumed > 0,
         "no kill point fell inside the run ({nothing_saved} before, {finished} after)"
     );
+}
+
+/// `reproduce` killed with SIGKILL at many moments: run again, it takes the runs it had saved
+/// (each whole) and writes the very report of an uninterrupted sweep.
+#[test]
+fn a_reproduce_killed_at_any_moment_ends_with_the_uninterrupted_report() {
+    let dir = temp();
+    let args = |out: &str| -> Vec<String> {
+        [
+            "reproduce",
+            "--sizes",
+            "3x1,4x1,2x2",
+            "--seeds",
+            "6",
+            "--learned",
+            "none",
+            "--threads",
+            "1",
+            "--out",
+            out,
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let whole = path(dir.path(), "whole");
+    ok(&args(&whole).iter().map(String::as_str).collect::<Vec<_>>());
+    let read = |out: &str, name: &str| std::fs::read(Path::new(out).join(name)).unwrap();
+    let (expected_md, expected_json) = (read(&whole, "report.md"), read(&whole, "report.json"));
+    let (mut partial, mut finished) = (0, 0);
+    for point in 0..16u64 {
+        let out = path(dir.path(), &format!("killed{point}"));
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_tabletop"))
+            .args(args(&out))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_micros(
+            2_000 + point * 23_000 % 380_000,
+        ));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        if Path::new(&out).join("report.json").exists() {
+            finished += 1;
+        } else {
+            let saved = std::fs::read_dir(Path::new(&out).join("runs")).map_or(0, |d| d.count());
+            partial += usize::from(saved > 0);
+            ok(&args(&out).iter().map(String::as_str).collect::<Vec<_>>());
+        }
+        let same =
+            read(&out, "report.md") == expected_md && read(&out, "report.json") == expected_json;
+        assert!(
+            same,
+            "kill point {point}: the report differs from the uninterrupted sweep's"
+        );
+    }
+    eprintln!("reproduce kill points: {partial} with runs saved, {finished} after the report");
+    assert!(partial > 0, "no kill point fell inside the sweep");
 }

@@ -629,12 +629,21 @@ mod tests {
         let ok = urdf(&(joint("j1", "a", "b") + &joint("j2", "b", "c")));
         assert!(ArmModel::from_str(&ok, "r.urdf", Path::new(".")).is_ok());
         let missing = refused(&urdf(&joint("j1", "a", "z")));
-        assert!(missing.contains("joint `j1` names child link `z`"), "{missing}");
+        assert!(
+            missing.contains("joint `j1` names child link `z`"),
+            "{missing}"
+        );
         let own_parent = refused(&urdf(&joint("j1", "b", "b")));
-        assert!(own_parent.contains("joint `j1` makes link `b` its own ancestor"), "{own_parent}");
+        assert!(
+            own_parent.contains("joint `j1` makes link `b` its own ancestor"),
+            "{own_parent}"
+        );
         let looped = refused(&urdf(&(joint("j1", "a", "b") + &joint("j2", "b", "a"))));
         assert!(looped.contains("its own ancestor"), "{looped}");
         let two_parents = refused(&urdf(&(joint("j1", "a", "c") + &joint("j2", "b", "c"))));
-        assert!(two_parents.contains("link `c` is the child of two joints"), "{two_parents}");
+        assert!(
+            two_parents.contains("link `c` is the child of two joints"),
+            "{two_parents}"
+        );
     }
 }
