@@ -149,19 +149,8 @@ fn a_train_killed_at_any_moment_resumes_to_the_uninterrupted_result() {
     let (mut resumed, mut nothing_saved, mut finished) = (0, 0, 0);
     for point in 0..24u64 {
         let out = path(dir.path(), &format!("killed{point}"));
-        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_tabletop"))
-            .args(args(&out))
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
         // Kill points spread over the run's life (start-up, checkpoints, the final writes).
-        std::thread::sleep(std::time::Duration::from_micros(
-            500 + point * 1700 % 40_000,
-        ));
-        child.kill().unwrap();
-        child.wait().unwrap();
+        kill_after(&args(&out), 500 + point * 1700 % 40_000);
         let folder = dir.path().join(format!("killed{point}"));
         if folder.join("summary.json").exists() {
             finished += 1;
@@ -230,18 +219,7 @@ fn a_reproduce_killed_at_any_moment_ends_with_the_uninterrupted_report() {
     let (mut partial, mut finished) = (0, 0);
     for point in 0..16u64 {
         let out = path(dir.path(), &format!("killed{point}"));
-        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_tabletop"))
-            .args(args(&out))
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(std::time::Duration::from_micros(
-            2_000 + point * 23_000 % 380_000,
-        ));
-        child.kill().unwrap();
-        child.wait().unwrap();
+        kill_after(&args(&out), 2_000 + point * 23_000 % 380_000);
         if Path::new(&out).join("report.json").exists() {
             finished += 1;
         } else {
@@ -258,4 +236,18 @@ fn a_reproduce_killed_at_any_moment_ends_with_the_uninterrupted_report() {
     }
     eprintln!("reproduce kill points: {partial} with runs saved, {finished} after the report");
     assert!(partial > 0, "no kill point fell inside the sweep");
+}
+
+/// Runs `tabletop args`, and kills it with SIGKILL after `micros` microseconds.
+fn kill_after(args: &[String], micros: u64) {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_tabletop"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_micros(micros));
+    child.kill().unwrap();
+    child.wait().unwrap();
 }

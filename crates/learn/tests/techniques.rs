@@ -213,21 +213,26 @@ fn the_adaptive_shield_survives_a_label_that_cuts_every_route() {
     assert!(eval.mean_std().mean >= 0.7, "{:?}", eval.mean_std());
 }
 
-#[test]
-fn the_best_method_learns_5x1_with_few_failures() {
-    let scene = Scene::paper(5, 1).unwrap();
-    let method = Method::best(oracle(OracleNoise::Fixed));
+/// Per seed 0–3 of `method` on `scene` (1000 episodes): the greedy return and the training
+/// failures.
+fn returns_and_failures(scene: Scene, method: Method) -> Vec<(f64, usize)> {
     let specs: Vec<_> = (0..4)
         .map(|seed| spec(scene, method.clone(), 1000, seed))
         .collect();
-    let results = run_all(&specs, |_, r| {
+    run_all(&specs, |_, r| {
         let failures = r
             .records
             .iter()
             .filter(|e| e.outcome == Outcome::Failed)
             .count();
         (r.evaluation.mean_std().mean, failures)
-    });
+    })
+}
+
+#[test]
+fn the_best_method_learns_5x1_with_few_failures() {
+    let scene = Scene::paper(5, 1).unwrap();
+    let results = returns_and_failures(scene, Method::best(oracle(OracleNoise::Fixed)));
     for (seed, (ret, failures)) in results.iter().enumerate() {
         assert!(*ret >= 0.7, "seed {seed}: greedy return {ret}");
         // Classic SARSA fails in about 580 episodes of 1000 here.
@@ -250,17 +255,7 @@ fn the_guided_search_shortens_routes_with_fewer_failures() {
         ..Method::best(oracle(OracleNoise::Fixed))
     };
     let outcome = |method: Method| {
-        let specs: Vec<_> = (0..4)
-            .map(|seed| spec(scene, method.clone(), 1000, seed))
-            .collect();
-        let results = run_all(&specs, |_, r| {
-            let failures = r
-                .records
-                .iter()
-                .filter(|e| e.outcome == Outcome::Failed)
-                .count();
-            (r.evaluation.mean_std().mean, failures)
-        });
+        let results = returns_and_failures(scene, method);
         let n = results.len() as f64;
         let ret = results.iter().map(|r| r.0).sum::<f64>() / n;
         let failures = results.iter().map(|r| r.1 as f64).sum::<f64>() / n;
