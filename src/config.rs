@@ -66,8 +66,12 @@ pub struct MethodArgs {
     /// the goal).
     #[arg(long, default_value = "epsilon-greedy", value_parser = parse_exploration)]
     pub exploration: Exploration,
-    /// The project's best method: `--exploration guided --planning 50 --mode adaptive`.
-    #[arg(long, conflicts_with_all = ["mode", "lambda", "planning", "exploration"])]
+    /// Take each affordance label by majority over the state and the states one dirty cell
+    /// away: a source's wrong labels that are independent of their neighbours' are outvoted.
+    #[arg(long)]
+    pub vote: bool,
+    /// The project's best method: `--exploration guided --planning 50 --vote --mode adaptive`.
+    #[arg(long, conflicts_with_all = ["mode", "lambda", "planning", "exploration", "vote"])]
     pub best: bool,
 }
 
@@ -81,6 +85,7 @@ impl MethodArgs {
             lambda: self.lambda,
             planning: self.planning,
             exploration: self.exploration,
+            vote: self.vote,
             best: self.best,
         }
     }

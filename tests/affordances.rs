@@ -237,8 +237,8 @@ fn reproduce_compares_learned_models_with_the_oracle() {
     let report = std::fs::read_to_string(Path::new(&out).join("report.md")).unwrap();
     assert!(report.contains("## Learned affordances"), "{report}");
     assert!(report.contains("mlp (explore)") && report.contains("mlp (shield)"));
-    assert!(report.contains("| guided + sweeping 50 (oracle, adaptive) |"));
-    assert!(report.contains("| guided + sweeping 50 (mlp, adaptive) |"));
+    assert!(report.contains("| guided + sweeping 50 + vote (oracle, adaptive) |"));
+    assert!(report.contains("| guided + sweeping 50 + vote (mlp, adaptive) |"));
     assert!(report.contains("## Why each method does what it does"));
     assert!(report.contains("seeds solved"));
     // The MLP only on 3x1, so the best method on the MLP only there.

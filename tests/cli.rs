@@ -377,7 +377,7 @@ fn reproduce_writes_a_deterministic_report() {
         "0.57 ± 0.69",
         "figure_2x2.png",
         "affordances (shield)",
-        "guided + sweeping 50 (oracle, adaptive)",
+        "guided + sweeping 50 + vote (oracle, adaptive)",
     ] {
         assert!(md.contains(needle), "{needle}");
     }
@@ -437,11 +437,11 @@ fn bench_reports_steps_per_second() {
     let cases = json["cases"].as_array().unwrap();
     // The paper's three methods and the best on 3x1 and 6x1, then each exploration and
     // technique on 6x1.
-    assert_eq!(cases.len(), 12);
+    assert_eq!(cases.len(), 13);
     assert!(
         cases
             .iter()
-            .any(|c| c["method"] == "guided + sweeping 50 (oracle, adaptive)")
+            .any(|c| c["method"] == "guided + sweeping 50 + vote (oracle, adaptive)")
     );
     for case in cases {
         assert!(case["steps_per_second"].as_f64().unwrap() > 0.0);

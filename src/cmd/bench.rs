@@ -88,6 +88,7 @@ fn sarsa_methods() -> Vec<(&'static str, Method)> {
             "6x1",
             with(Mode::Adaptive, one(|t| t.exploration = Exploration::Guided)),
         ),
+        ("6x1", with(Mode::Shield, one(|t| t.vote = true))),
     ]);
     cases
 }

@@ -103,6 +103,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         source: &mut affordances,
         model: experience.as_ref().map(|e| &e.model),
         all: grid.all_actions(),
+        vote: method.techniques.vote.then_some(grid.cells()),
     };
     let evaluation = evaluate(
         &mut env,

@@ -28,11 +28,6 @@ pub struct Frontier {
     touched: Vec<StateIndex>,
 }
 
-/// The share of the estimated steps a candidate must leave room for: a least-squares estimate
-/// errs both ways, and taken whole it cuts routes that would have been shorter (measured on
-/// 7x1 and 6x1, 20 seeds: 0.8 keeps failures under a tenth of classic SARSA's and solves most).
-const PRUNE_WEIGHT: f64 = 0.8;
-
 /// Which state the explorer heads for.
 #[derive(Clone, Copy)]
 pub enum Target<'a> {
@@ -40,9 +35,13 @@ pub enum Target<'a> {
     Deepest,
     /// The one through which a route looks shortest: steps to get there plus `estimate` of the
     /// steps from there, below `steps_left` (a route no shorter than the known one is no gain).
-    /// `key` changes whenever `estimate` does.
+    /// `key` changes whenever `estimate` or `weight` does.
     Shortest {
         estimate: &'a dyn Fn(StateIndex) -> f64,
+        /// The share of the estimate a candidate must leave room for: `distance + weight · h`
+        /// below the steps left (the estimate errs both ways; taken whole it cuts routes that
+        /// would have been shorter).
+        weight: f64,
         key: u64,
     },
 }
@@ -171,9 +170,11 @@ impl Frontier {
             let d = dist[s as usize];
             let score = || match target {
                 Target::Deepest => (s != start).then(|| model.state(s).depth as f64),
-                Target::Shortest { estimate, .. } => {
+                Target::Shortest {
+                    estimate, weight, ..
+                } => {
                     let h = estimate(s);
-                    (d as f64 + PRUNE_WEIGHT * h < steps_left as f64).then_some(-(d as f64 + h))
+                    (d as f64 + weight * h < steps_left as f64).then_some(-(d as f64 + h))
                 }
             };
             let mask = candidates(model, s, afforded);
@@ -222,8 +223,11 @@ impl Frontier {
     }
 }
 
-/// A uniform draw from a non-empty mask.
-fn pick<R: Rng + ?Sized>(mask: ActionMask, rng: &mut R) -> Option<Action> {
+/// A uniform draw from a mask; `None` from an empty one.
+pub(crate) fn pick<R: Rng + ?Sized>(mask: ActionMask, rng: &mut R) -> Option<Action> {
+    if mask.is_empty() {
+        return None;
+    }
     mask.nth(rng.random_range(0..mask.len() as u32) as usize)
 }
 
@@ -331,6 +335,7 @@ mod tests {
             let estimate = |i: StateIndex| h[model.state(i).code.0 as usize];
             let target = Target::Shortest {
                 estimate: &estimate,
+                weight: 0.8,
                 key: 0,
             };
             Frontier::new().next(

@@ -18,6 +18,7 @@ mod sarsa;
 mod seed;
 mod source;
 mod traces;
+mod vote;
 
 pub use checkpoint::{CHECKPOINT_VERSION, Checkpoint, CheckpointError};
 pub use eval::{Evaluation, evaluate};
@@ -35,3 +36,4 @@ pub use sarsa::{
 pub use seed::episode_seed;
 pub use source::{AffordanceSource, AffordanceSpec};
 pub use traces::Traces;
+pub use vote::neighbour_vote;

@@ -56,6 +56,9 @@ pub struct Model {
     goal_found: bool,
     /// Tried pairs, counted as they are added.
     pairs: usize,
+    /// Per action: the states where it was tried, and those where it failed.
+    tried_by_action: [u32; 7],
+    failed_by_action: [u32; 7],
 }
 
 impl Model {
@@ -75,6 +78,13 @@ impl Model {
     /// Tried (state, action) pairs.
     pub fn pairs(&self) -> usize {
         self.pairs
+    }
+
+    /// How often `action` has failed where it was tried, as `(failed + 1)/(tried + 2)`: the
+    /// rule of succession, so that an action never tried counts as a coin toss.
+    pub fn failure_rate(&self, action: Action) -> f64 {
+        let i = action.index();
+        (self.failed_by_action[i] as f64 + 1.0) / (self.tried_by_action[i] as f64 + 2.0)
     }
 
     /// Some step has reached a final state.
@@ -133,6 +143,8 @@ impl Model {
         }
         let i = action.index();
         self.pairs += 1;
+        self.tried_by_action[i] += 1;
+        self.failed_by_action[i] += (step.info.status == Status::Failed) as u32;
         let known = &mut self.states[from as usize];
         known.tried.insert(action);
         known.next[i] = to;
@@ -248,6 +260,10 @@ impl Model {
                 return Err(format!("state {code} appears twice"));
             }
             model.pairs += tried.len();
+            for a in tried.iter() {
+                model.tried_by_action[a.index()] += 1;
+                model.failed_by_action[a.index()] += failed.contains(a) as u32;
+            }
             let known = &mut model.states[i as usize];
             known.tried = tried;
             known.failed = failed;

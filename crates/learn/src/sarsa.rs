@@ -194,6 +194,11 @@ impl Learner {
                 .filter(|_| self.mode == Mode::Adaptive)
                 .map(|e| &e.model),
             all: grid.all_actions(),
+            vote: self
+                .experience
+                .as_deref()
+                .filter(|e| e.techniques.vote)
+                .map(|_| grid.cells()),
         }
     }
 

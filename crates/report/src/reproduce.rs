@@ -733,9 +733,12 @@ impl PaperReport {
                     "{} solves {} of {n} seeds with {:.0} failures: frontier exploration reaches \
                      the goal {first}, a search guided by a learned estimate of the steps to the \
                      goal then shortens the route where a shorter one looks likely (instead of \
-                     every untried action drawing the agent off its route), planning on the model \
-                     makes the route's values exact, and the adaptive shield lets experience \
-                     overrule a wrong label",
+                     every untried action drawing the agent off its route; off every known route \
+                     it draws among the actions that have failed least), planning on the model \
+                     makes the route's values exact, the neighbours' vote outvotes the oracle's \
+                     independent wrong labels (each label is the majority over the state and the \
+                     states one dirty cell away), and the adaptive shield lets experience \
+                     overrule a wrong label that is left",
                     best.method, best.seeds_solved, best.training_failures.mean
                 ));
             }

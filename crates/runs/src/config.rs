@@ -177,6 +177,8 @@ pub struct MethodOptions {
     pub lambda: f64,
     pub planning: u32,
     pub exploration: Exploration,
+    /// The neighbours' vote on each affordance label.
+    pub vote: bool,
     /// The project's best method; the mode and the techniques must then be left as they are.
     pub best: bool,
 }
@@ -191,6 +193,7 @@ impl Default for MethodOptions {
             lambda: 0.0,
             planning: 0,
             exploration: Exploration::EpsilonGreedy,
+            vote: false,
             best: false,
         }
     }
@@ -206,9 +209,10 @@ impl MethodOptions {
                 || self.lambda != plain.lambda
                 || self.planning != plain.planning
                 || self.exploration != plain.exploration
+                || self.vote != plain.vote
             {
                 bail!(
-                    "best = true is the project's best method (guided exploration, planning 50, adaptive mode): it cannot be used with mode, lambda, planning or exploration"
+                    "best = true is the project's best method (guided exploration, planning 50, the neighbours' vote, adaptive mode): it cannot be used with mode, lambda, planning, exploration or vote"
                 );
             }
             Method::best(affordances)
@@ -220,6 +224,7 @@ impl MethodOptions {
                     lambda: self.lambda,
                     planning: self.planning,
                     exploration: self.exploration,
+                    vote: self.vote,
                 },
             }
         };

@@ -7,14 +7,19 @@ use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use tabletop_grid::{Action, ActionMask, Affordances, Env, Grid, StateCode};
 
-use crate::frontier::{Frontier, Target};
+use crate::frontier::{Frontier, Target, pick};
 use crate::heuristic::StepsEstimate;
-use crate::model::{Model, Reader, StateIndex};
+use crate::model::{Model, StateIndex};
 use crate::planning::Sweeper;
 use crate::policy::{Choice, EpsilonGreedy, Mode};
 use crate::qtable::QTable;
 use crate::sarsa::{EpisodeRecord, Observer, Outcome};
 use crate::traces::Traces;
+use crate::vote::neighbour_vote;
+
+mod file;
+
+pub use file::EXPERIENCE_VERSION;
 
 /// How the agent explores.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -64,16 +69,20 @@ pub struct Techniques {
     /// Prioritized-sweeping backups on the model after each environment step; 0: no planning.
     pub planning: u32,
     pub exploration: Exploration,
+    /// The shield takes each action's label by majority over the state and the states one
+    /// dirty cell away ([`crate::vote`]): the source's independent wrong labels are outvoted.
+    pub vote: bool,
 }
 
 impl Techniques {
     /// What learns the paper's sizes best within the paper's budget: frontier exploration, then
-    /// the guided search for shorter routes, and 50 prioritized-sweeping backups per step
-    /// (traces add nothing measurable beside planning).
+    /// the guided search for shorter routes, 50 prioritized-sweeping backups per step and the
+    /// neighbours' vote on each label (traces add nothing measurable beside planning).
     pub const BEST: Techniques = Techniques {
         lambda: 0.0,
         planning: 50,
         exploration: Exploration::Guided,
+        vote: true,
     };
 
     /// The paper's method: none of them.
@@ -97,7 +106,7 @@ impl Techniques {
         Ok(())
     }
 
-    /// `frontier + sweeping 20 + λ 0.9`; empty for the paper's method.
+    /// `frontier + sweeping 20 + λ 0.9 + vote`; empty for the paper's method.
     pub fn label(&self) -> String {
         let mut parts = Vec::new();
         if self.exploration != Exploration::EpsilonGreedy {
@@ -108,6 +117,9 @@ impl Techniques {
         }
         if self.lambda > 0.0 {
             parts.push(format!("λ {}", self.lambda));
+        }
+        if self.vote {
+            parts.push("vote".into());
         }
         parts.join(" + ")
     }
@@ -131,6 +143,9 @@ pub struct Experience {
     estimate: Option<StepsEstimate>,
     fitted_on: usize,
     fits: u64,
+    /// How often the search has found nothing from an episode's start since the route last
+    /// got shorter: each time, the pruning weight is relaxed a step.
+    relaxed: u32,
 }
 
 /// The afforded set a shield keeps to: the source's, corrected by experience in adaptive mode;
@@ -140,6 +155,8 @@ pub struct Shielded<'a, A: ?Sized> {
     /// Set in adaptive mode.
     pub model: Option<&'a Model>,
     pub all: ActionMask,
+    /// With the neighbours' vote: the table's cells.
+    pub vote: Option<u32>,
 }
 
 impl<A: Affordances + ?Sized> Affordances for Shielded<'_, A> {
@@ -162,7 +179,11 @@ impl<A: Affordances + ?Sized> Shielded<'_, A> {
 
     #[inline]
     fn corrected(&mut self, state: StateCode, known: Option<&crate::model::Known>) -> ActionMask {
-        let afforded = self.source.afforded(state).intersect(self.all);
+        let afforded = match self.vote {
+            Some(cells) => neighbour_vote(self.source, state, cells, self.all),
+            None => self.source.afforded(state),
+        }
+        .intersect(self.all);
         let afforded = match known {
             Some(k) => Model::correct_known(k, afforded).intersect(self.all),
             None => afforded,
@@ -175,17 +196,20 @@ impl<A: Affordances + ?Sized> Shielded<'_, A> {
     }
 }
 
-/// `A_s` as `mode` keeps to it: corrected by `model` in adaptive mode.
+/// `A_s` as `mode` keeps to it: corrected by `model` in adaptive mode, voted on over `vote`
+/// cells' neighbours when set.
 pub fn shielded<'a, A: Affordances + ?Sized>(
     source: &'a mut A,
     model: &'a Model,
     mode: Mode,
     all: ActionMask,
+    vote: Option<u32>,
 ) -> Shielded<'a, A> {
     Shielded {
         source,
         model: (mode == Mode::Adaptive).then_some(model),
         all,
+        vote,
     }
 }
 
@@ -212,6 +236,7 @@ impl Experience {
             estimate: None,
             fitted_on: 0,
             fits: 0,
+            relaxed: 0,
         }
     }
 
@@ -246,7 +271,7 @@ impl Experience {
             self.refit(env.grid(), s);
         }
         let grid = *env.grid();
-        let mut choice = self.choose(q, policy, mode, s, 0, &grid, affordances, rng);
+        let mut choice = self.choose(q, policy, mode, s, 0, &grid, gamma, affordances, rng);
         loop {
             let a = choice.action;
             record.explorations += choice.explored as u32;
@@ -272,6 +297,7 @@ impl Experience {
                     s_next,
                     record.steps,
                     &grid,
+                    gamma,
                     affordances,
                     rng,
                 );
@@ -285,7 +311,8 @@ impl Experience {
                 *q.value_mut(s, a) += alpha * delta;
             }
             if self.techniques.planning > 0 {
-                self.plan(q, mode, s, a, all, affordances, gamma);
+                let vote = self.techniques.vote.then_some(grid.cells());
+                self.plan(q, mode, s, a, all, vote, affordances, gamma);
             }
 
             if step.terminated || step.truncated {
@@ -323,11 +350,15 @@ impl Experience {
     /// tenth since the last fit.
     fn refit(&mut self, grid: &Grid, start: StateCode) {
         let to_goal = self.model.steps_to_goal();
-        self.route = self
+        let route = self
             .model
             .find(start)
             .map(|i| to_goal[i as usize])
             .filter(|&k| k != u32::MAX);
+        if matches!((route, self.route), (Some(new), Some(old)) if new < old) {
+            self.relaxed = 0;
+        }
+        self.route = route;
         let with_route = to_goal.iter().filter(|&&k| k != u32::MAX).count();
         if self.estimate.is_none() || with_route * 10 >= self.fitted_on * 11 {
             self.estimate = StepsEstimate::fit(&self.model, grid, &to_goal);
@@ -346,9 +377,11 @@ impl Experience {
         s: StateCode,
         steps: u32,
         grid: &Grid,
+        gamma: f32,
         affordances: &mut A,
         rng: &mut Pcg64Mcg,
     ) -> Choice {
+        let vote = self.techniques.vote.then_some(grid.cells());
         // A state the model does not know (after a step the backend cut short, which it does not
         // record) has no frontier to explore from: the ε-greedy choice applies.
         let here = self.model.find(s);
@@ -365,7 +398,8 @@ impl Experience {
                 (true, Some(route)) if self.guided() && self.estimate.is_some() => Some((
                     Target::Shortest {
                         estimate: &estimate,
-                        key: self.fits,
+                        weight: PRUNE_WEIGHT - RELAX_STEP * self.relaxed as f64,
+                        key: self.fits << 8 | self.relaxed as u64,
                     },
                     route.min(self.max_steps),
                     false,
@@ -376,7 +410,7 @@ impl Experience {
                 let all = grid.all_actions();
                 let steps_left = bound.saturating_sub(steps);
                 let mut afforded = |m: &Model, i: StateIndex| {
-                    shielded(affordances, m, mode, all).afforded_at(m, i)
+                    shielded(affordances, m, mode, all, vote).afforded_at(m, i)
                 };
                 let explored = self.frontier.next(
                     model,
@@ -388,6 +422,11 @@ impl Experience {
                     target,
                     rng,
                 );
+                let shortest = matches!(target, Target::Shortest { .. });
+                if explored.is_none() && steps == 0 && shortest {
+                    // Nothing fits from the start: the estimate cuts too much.
+                    self.relaxed = (self.relaxed + 1).min(RELAX_MAX);
+                }
                 if let Some(action) = explored {
                     return Choice {
                         action,
@@ -395,13 +434,29 @@ impl Experience {
                         restricted: false,
                     };
                 }
+                // Off every known route (each value at the loop value's, as a new state starts),
+                // the greedy choice is a blind draw: draw among the actions that fail least.
+                let stranded = shortest
+                    && q.row(s)
+                        .iter()
+                        .all(|&v| v <= loop_value(gamma) + ON_ROUTE_MARGIN);
+                if stranded {
+                    let afforded = afforded(model, here);
+                    if let Some(action) = pick(least_failing(model, afforded), rng) {
+                        return Choice {
+                            action,
+                            explored: false,
+                            restricted: false,
+                        };
+                    }
+                }
             }
         }
         let all = grid.all_actions();
         policy.select(
             q.row(s),
             s,
-            &mut shielded(affordances, &self.model, mode, all),
+            &mut shielded(affordances, &self.model, mode, all, vote),
             rng,
         )
     }
@@ -416,13 +471,16 @@ impl Experience {
         s: StateCode,
         a: Action,
         all: ActionMask,
+        vote: Option<u32>,
         affordances: &mut A,
         gamma: f32,
     ) {
         let model = &self.model;
         let mut greedy_set = |m: &Model, i: StateIndex| match mode {
             Mode::Explore => all,
-            Mode::Shield | Mode::Adaptive => shielded(affordances, m, mode, all).afforded_at(m, i),
+            Mode::Shield | Mode::Adaptive => {
+                shielded(affordances, m, mode, all, vote).afforded_at(m, i)
+            }
         };
         let i = model.find(s).expect("the state was just seen");
         if model.state(i).outcome(a).is_some() {
@@ -442,136 +500,39 @@ impl Experience {
     }
 }
 
+/// The share of the estimated steps a candidate must leave room for at first, and how much a
+/// search that finds nothing from the start relaxes it, at most twice (measured on 6x1 and 7x1,
+/// 30 seeds each: further relaxing adds failures and solves no more).
+const PRUNE_WEIGHT: f64 = 0.8;
+const RELAX_STEP: f64 = 0.1;
+const RELAX_MAX: u32 = 2;
+
+/// A value this far above the loop value's has a known route behind it.
+const ON_ROUTE_MARGIN: f32 = 1e-4;
+
+/// How much more often than the least failing action an action may have failed and still be
+/// drawn off the routes: the rates of actions that never fail differ by about this much early.
+const FAILURE_RATE_SLACK: f64 = 0.05;
+
+/// The actions of `mask` whose failure rate so far is within [`FAILURE_RATE_SLACK`] of the
+/// least.
+fn least_failing(model: &Model, mask: ActionMask) -> ActionMask {
+    let least = mask
+        .iter()
+        .map(|a| model.failure_rate(a))
+        .fold(f64::INFINITY, f64::min);
+    let mut out = ActionMask::EMPTY;
+    for a in mask.iter() {
+        if model.failure_rate(a) <= least + FAILURE_RATE_SLACK {
+            out.insert(a);
+        }
+    }
+    out
+}
+
 /// The value of taking the paper's step reward (−0.01) forever: `r/(1 − γ)`.
 fn loop_value(gamma: f32) -> f32 {
     -0.01 / (1.0 - gamma)
-}
-
-/// The experience file (`experience.bin` beside a run's `q.bin`), little-endian: magic
-/// `TTEXPERI`; `u32` version; `u32` width, height; the model (see [`Model::write_to`]); `u64`
-/// queued pairs, each `u32` state index, `u8` action, `f32` priority in pop order; (version 2)
-/// `u64` states the steps estimate was fitted on, `u64` fits, `u32` weights (0: none) and each
-/// `f64` weight; last, the CRC-32 of everything before it. Version 1 files (no estimate) are read.
-pub const EXPERIENCE_VERSION: u32 = 2;
-const EXPERIENCE_MAGIC: &[u8; 8] = b"TTEXPERI";
-
-impl Experience {
-    pub fn to_bytes(&self, grid: &Grid) -> Vec<u8> {
-        let mut out = Vec::new();
-        out.extend_from_slice(EXPERIENCE_MAGIC);
-        for word in [EXPERIENCE_VERSION, grid.width(), grid.height()] {
-            out.extend_from_slice(&word.to_le_bytes());
-        }
-        self.model.write_to(&mut out);
-        let entries = self.sweeper.entries();
-        out.extend_from_slice(&(entries.len() as u64).to_le_bytes());
-        for (state, action, priority) in entries {
-            out.extend_from_slice(&state.to_le_bytes());
-            out.push(action.index() as u8);
-            out.extend_from_slice(&priority.to_le_bytes());
-        }
-        out.extend_from_slice(&(self.fitted_on as u64).to_le_bytes());
-        out.extend_from_slice(&self.fits.to_le_bytes());
-        let weights = self.estimate.as_ref().map_or(&[][..], |e| &e.weights[..]);
-        out.extend_from_slice(&(weights.len() as u32).to_le_bytes());
-        for w in weights {
-            out.extend_from_slice(&w.to_le_bytes());
-        }
-        let crc = crc32fast::hash(&out);
-        out.extend_from_slice(&crc.to_le_bytes());
-        out
-    }
-
-    /// Reads an experience file written for `grid`; the message says what is wrong.
-    pub fn from_bytes(
-        bytes: &[u8],
-        grid: &Grid,
-        techniques: Techniques,
-        max_steps: u32,
-    ) -> Result<Experience, String> {
-        if bytes.len() < 8 || &bytes[..8] != EXPERIENCE_MAGIC {
-            return Err("not a tabletop experience file: it does not start with `TTEXPERI`".into());
-        }
-        if bytes.len() < 24 {
-            return Err("the file is truncated".into());
-        }
-        let (body, tail) = bytes.split_at(bytes.len() - 4);
-        let found = u32::from_le_bytes(tail.try_into().unwrap());
-        let computed = crc32fast::hash(body);
-        if found != computed {
-            return Err(format!(
-                "the file is corrupt: its checksum is {found:08x}, its contents give {computed:08x}"
-            ));
-        }
-        let mut r = Reader(&body[8..]);
-        let version = r.u32()?;
-        if version != EXPERIENCE_VERSION && version != 1 {
-            return Err(format!(
-                "format version {version} is not supported: this build reads version {EXPERIENCE_VERSION}"
-            ));
-        }
-        let (w, h) = (r.u32()?, r.u32()?);
-        if (w, h) != (grid.width(), grid.height()) {
-            return Err(format!(
-                "it is for a {w}x{h} table, not {}x{}",
-                grid.width(),
-                grid.height()
-            ));
-        }
-        let (model, rest) = Model::read_from(r.0, grid.action_count(), grid.state_count())
-            .map_err(|e| format!("the model is corrupt: {e}"))?;
-        let mut r = Reader(rest);
-        let count = r.u64()?;
-        // Version 1 ends with the queue; version 2 adds the steps estimate after it.
-        let queue_ends = if version == 1 {
-            count.saturating_mul(9) != r.0.len() as u64
-        } else {
-            count.saturating_mul(9) > r.0.len() as u64
-        };
-        if queue_ends {
-            return Err(format!(
-                "it claims {count} queued pairs in {} bytes",
-                r.0.len()
-            ));
-        }
-        let mut entries = Vec::with_capacity(count as usize);
-        for _ in 0..count {
-            let state = r.u32()?;
-            let action = Action::from_index(r.take(1)?[0] as usize)
-                .filter(|a| a.index() < grid.action_count())
-                .ok_or("a queued pair has an unknown action")?;
-            let priority = f32::from_bits(r.u32()?);
-            if state as usize >= model.len()
-                || model.state(state).outcome(action).is_none()
-                || !(priority > 0.0 && priority.is_finite())
-            {
-                return Err("a queued pair is not in the model".into());
-            }
-            entries.push((state, action, priority));
-        }
-        let mut experience = Experience::new(techniques, max_steps);
-        if version >= 2 {
-            experience.fitted_on = r.u64()? as usize;
-            experience.fits = r.u64()?;
-            let n = r.u32()? as usize;
-            if n != 0 && n != crate::heuristic::feature_count(grid) || n * 8 != r.0.len() {
-                return Err(format!(
-                    "it claims a steps estimate of {n} weights in {} bytes",
-                    r.0.len()
-                ));
-            }
-            let weights: Vec<f64> = (0..n)
-                .map(|_| r.take(8).map(|b| f64::from_le_bytes(b.try_into().unwrap())))
-                .collect::<Result<_, _>>()?;
-            if weights.iter().any(|w| !w.is_finite()) {
-                return Err("the steps estimate has a non-finite weight".into());
-            }
-            experience.estimate = (n > 0).then_some(StepsEstimate { weights });
-        }
-        experience.model = model;
-        experience.sweeper = Sweeper::from_entries(&entries);
-        Ok(experience)
-    }
 }
 
 impl Experience {

@@ -1,0 +1,77 @@
+//! A shield that outvotes a wrong label: each action's afforded label is the majority of the
+//! source's labels for the state and for the states one flag away (one dirty cell flipped).
+//! An affordance depends on what the arm holds and what stands where, not on the dirt, so the
+//! neighbours' labels are evidence about the state's own; a wrong label that is independent of
+//! its neighbours' (the oracle's fixed noise) is outvoted, while a learned model's errors,
+//! correlated between neighbours, mostly stay. It costs queries of the source, never steps.
+
+use tabletop_grid::{ActionMask, Affordances, StateCode};
+
+/// The majority label per action of `all` over `state` and the `cells` states that differ from
+/// it in one dirty cell (the low `cells` bits of the code are the dirt); a tie keeps the state's
+/// own label.
+pub fn neighbour_vote<A: Affordances + ?Sized>(
+    source: &mut A,
+    state: StateCode,
+    cells: u32,
+    all: ActionMask,
+) -> ActionMask {
+    let own = source.afforded(state);
+    let mut votes = [0u32; 8];
+    for cell in 0..cells {
+        let neighbour = source.afforded(StateCode(state.0 ^ 1 << cell));
+        for a in neighbour.iter() {
+            votes[a.index()] += 1;
+        }
+    }
+    let voters = cells + 1;
+    let mut voted = ActionMask::EMPTY;
+    for a in all.iter() {
+        // Twice the votes for, against the voters: above is a majority, equal a tie.
+        let twice_for = 2 * (votes[a.index()] + own.contains(a) as u32);
+        if twice_for > voters || (twice_for == voters && own.contains(a)) {
+            voted.insert(a);
+        }
+    }
+    voted
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tabletop_grid::Action;
+
+    /// Labels by code: a 3-cell table's 8 dirt patterns around code 0b000, each labelling
+    /// Clean as given; every other action afforded everywhere.
+    struct Labels([bool; 8]);
+
+    impl Affordances for Labels {
+        fn afforded(&mut self, state: StateCode) -> ActionMask {
+            let mut m = ActionMask::first(5);
+            if !self.0[state.0 as usize] {
+                m.remove(Action::Clean);
+            }
+            m
+        }
+    }
+
+    /// By hand, at code 0b000 with neighbours 0b001, 0b010, 0b100 (4 voters):
+    /// - own wrong (forbids Clean), all 3 neighbours afford it: 3 of 4, afforded;
+    /// - own affords, 2 of 3 neighbours forbid: 2 of 4, a tie, the own label stands;
+    /// - own affords, all 3 neighbours forbid: 1 of 4, forbidden.
+    #[test]
+    fn the_majority_of_the_state_and_its_neighbours_decides() {
+        let all = ActionMask::first(5);
+        let at = |labels: [bool; 8]| neighbour_vote(&mut Labels(labels), StateCode(0), 3, all);
+        let mut labels = [true; 8];
+        labels[0] = false;
+        assert!(at(labels).contains(Action::Clean));
+        let mut labels = [true; 8];
+        (labels[1], labels[2]) = (false, false);
+        assert!(at(labels).contains(Action::Clean));
+        let mut labels = [true; 8];
+        (labels[1], labels[2], labels[4]) = (false, false, false);
+        assert!(!at(labels).contains(Action::Clean));
+        assert_eq!(at(labels).len(), 4, "the other actions stay afforded");
+    }
+}
