@@ -104,6 +104,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         model: experience.as_ref().map(|e| &e.model),
         all: grid.all_actions(),
         vote: method.techniques.vote.then_some(grid.cells()),
+        votes: None,
     };
     let evaluation = evaluate(
         &mut env,

@@ -11,12 +11,22 @@ use crate::state::StateCode;
 /// failed state from `state` (paper, Algorithm 2).
 pub trait Affordances {
     fn afforded(&mut self, state: StateCode) -> ActionMask;
+
+    /// Whether a state's answer never changes, so that a caller may keep it instead of asking
+    /// again (a source with per-query noise answers anew each time).
+    fn is_fixed(&self) -> bool {
+        false
+    }
 }
 
 impl<A: Affordances + ?Sized> Affordances for Box<A> {
     #[inline]
     fn afforded(&mut self, state: StateCode) -> ActionMask {
         (**self).afforded(state)
+    }
+
+    fn is_fixed(&self) -> bool {
+        (**self).is_fixed()
     }
 }
 
@@ -38,6 +48,10 @@ impl Affordances for NoAffordances {
     #[inline]
     fn afforded(&mut self, _state: StateCode) -> ActionMask {
         self.all
+    }
+
+    fn is_fixed(&self) -> bool {
+        true
     }
 }
 
@@ -91,5 +105,9 @@ impl Affordances for AffordanceTable {
     #[inline]
     fn afforded(&mut self, state: StateCode) -> ActionMask {
         self.get(state)
+    }
+
+    fn is_fixed(&self) -> bool {
+        true
     }
 }

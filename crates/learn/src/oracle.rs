@@ -104,6 +104,10 @@ impl Affordances for Oracle {
         }
         ActionMask::from_bits(truth.bits() ^ flips)
     }
+
+    fn is_fixed(&self) -> bool {
+        self.noise == OracleNoise::Fixed || self.flip_below == 0
+    }
 }
 
 #[cfg(test)]

@@ -199,6 +199,7 @@ impl Learner {
                 .as_deref()
                 .filter(|e| e.techniques.vote)
                 .map(|_| grid.cells()),
+            votes: None,
         }
     }
 

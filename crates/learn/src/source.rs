@@ -115,4 +115,13 @@ impl Affordances for AffordanceSource {
             AffordanceSource::Other(s) => s.afforded(state),
         }
     }
+
+    fn is_fixed(&self) -> bool {
+        match self {
+            AffordanceSource::None(s) => s.is_fixed(),
+            AffordanceSource::Oracle(s) => s.is_fixed(),
+            AffordanceSource::Table(s) => s.is_fixed(),
+            AffordanceSource::Other(s) => s.is_fixed(),
+        }
+    }
 }

@@ -36,6 +36,29 @@ pub fn neighbour_vote<A: Affordances + ?Sized>(
     voted
 }
 
+/// Voted labels of known states by state index, for a source whose answers never change: the
+/// explorer's searches ask for the labels of every state they pass, each time.
+#[derive(Clone, Debug, Default)]
+pub struct VoteCache(Vec<u8>);
+
+/// Marks an entry as filled (an action mask uses the low 7 bits).
+const FILLED: u8 = 0x80;
+
+impl VoteCache {
+    /// The label kept for state `i`, or `vote()` kept and returned.
+    #[inline]
+    pub fn get_or_vote(&mut self, i: u32, vote: impl FnOnce() -> ActionMask) -> ActionMask {
+        let i = i as usize;
+        if i >= self.0.len() {
+            self.0.resize(i + 1, 0);
+        }
+        if self.0[i] & FILLED == 0 {
+            self.0[i] = vote().bits() | FILLED;
+        }
+        ActionMask::from_bits(self.0[i] & !FILLED)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

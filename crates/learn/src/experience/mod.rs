@@ -15,7 +15,7 @@ use crate::policy::{Choice, EpsilonGreedy, Mode};
 use crate::qtable::QTable;
 use crate::sarsa::{EpisodeRecord, Observer, Outcome};
 use crate::traces::Traces;
-use crate::vote::neighbour_vote;
+use crate::vote::{VoteCache, neighbour_vote};
 
 mod file;
 
@@ -146,6 +146,9 @@ pub struct Experience {
     /// How often the search has found nothing from an episode's start since the route last
     /// got shorter: each time, the pruning weight is relaxed a step.
     relaxed: u32,
+    /// The voted labels of known states (kept only while the run lasts: they are worked out
+    /// again, the same, after a resume).
+    votes: VoteCache,
 }
 
 /// The afforded set a shield keeps to: the source's, corrected by experience in adaptive mode;
@@ -157,13 +160,16 @@ pub struct Shielded<'a, A: ?Sized> {
     pub all: ActionMask,
     /// With the neighbours' vote: the table's cells.
     pub vote: Option<u32>,
+    /// Where the voted labels of known states are kept, for a source whose answers never change.
+    pub votes: Option<&'a mut VoteCache>,
 }
 
 impl<A: Affordances + ?Sized> Affordances for Shielded<'_, A> {
     #[inline]
     fn afforded(&mut self, state: StateCode) -> ActionMask {
         let known = self.model.and_then(|m| m.get(state));
-        self.corrected(state, known)
+        let label = self.label(state);
+        self.corrected(label, known)
     }
 }
 
@@ -174,16 +180,28 @@ impl<A: Affordances + ?Sized> Shielded<'_, A> {
     pub fn afforded_at(&mut self, model: &Model, i: StateIndex) -> ActionMask {
         let known = model.state(i);
         let own = self.model.is_some();
-        self.corrected(known.code, own.then_some(known))
+        let label = match (self.vote, self.votes.as_deref_mut()) {
+            (Some(cells), Some(votes)) if self.source.is_fixed() => {
+                let (source, all) = (&mut *self.source, self.all);
+                votes.get_or_vote(i, || neighbour_vote(source, known.code, cells, all))
+            }
+            _ => self.label(known.code),
+        };
+        self.corrected(label, own.then_some(known))
     }
 
+    /// The source's label of `state`, or the neighbours' vote on it.
     #[inline]
-    fn corrected(&mut self, state: StateCode, known: Option<&crate::model::Known>) -> ActionMask {
-        let afforded = match self.vote {
+    fn label(&mut self, state: StateCode) -> ActionMask {
+        match self.vote {
             Some(cells) => neighbour_vote(self.source, state, cells, self.all),
             None => self.source.afforded(state),
         }
-        .intersect(self.all);
+    }
+
+    #[inline]
+    fn corrected(&mut self, label: ActionMask, known: Option<&crate::model::Known>) -> ActionMask {
+        let afforded = label.intersect(self.all);
         let afforded = match known {
             Some(k) => Model::correct_known(k, afforded).intersect(self.all),
             None => afforded,
@@ -204,12 +222,14 @@ pub fn shielded<'a, A: Affordances + ?Sized>(
     mode: Mode,
     all: ActionMask,
     vote: Option<u32>,
+    votes: Option<&'a mut VoteCache>,
 ) -> Shielded<'a, A> {
     Shielded {
         source,
         model: (mode == Mode::Adaptive).then_some(model),
         all,
         vote,
+        votes,
     }
 }
 
@@ -237,6 +257,7 @@ impl Experience {
             fitted_on: 0,
             fits: 0,
             relaxed: 0,
+            votes: VoteCache::default(),
         }
     }
 
@@ -410,7 +431,8 @@ impl Experience {
                 let all = grid.all_actions();
                 let steps_left = bound.saturating_sub(steps);
                 let mut afforded = |m: &Model, i: StateIndex| {
-                    shielded(affordances, m, mode, all, vote).afforded_at(m, i)
+                    let votes = Some(&mut self.votes);
+                    shielded(affordances, m, mode, all, vote, votes).afforded_at(m, i)
                 };
                 let explored = self.frontier.next(
                     model,
@@ -456,7 +478,7 @@ impl Experience {
         policy.select(
             q.row(s),
             s,
-            &mut shielded(affordances, &self.model, mode, all, vote),
+            &mut shielded(affordances, &self.model, mode, all, vote, None),
             rng,
         )
     }
@@ -479,7 +501,8 @@ impl Experience {
         let mut greedy_set = |m: &Model, i: StateIndex| match mode {
             Mode::Explore => all,
             Mode::Shield | Mode::Adaptive => {
-                shielded(affordances, m, mode, all, vote).afforded_at(m, i)
+                let votes = Some(&mut self.votes);
+                shielded(affordances, m, mode, all, vote, votes).afforded_at(m, i)
             }
         };
         let i = model.find(s).expect("the state was just seen");
