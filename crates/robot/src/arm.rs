@@ -1,9 +1,12 @@
 //! The arm's kinematics in the world: k's chain from the same parsed URDF the physics loaded,
 //! placed at the arm's base and with its joints in the physics' order.
 
+use std::sync::Arc;
+
 use tabletop_physics::{ArmModel, PhysicsConfig, Pose, Real, Rotation, Vector, World};
 
 use crate::kinematics::{IkError, JacobianSolver, Kinematics, KinematicsError, ToolTarget};
+use crate::motion::LineCache;
 
 /// Kinematics in world coordinates, joints ordered as the physics drives them.
 #[derive(Clone, Debug)]
@@ -14,6 +17,8 @@ pub struct ArmKinematics {
     base_yaw: f64,
     /// `to_chain[i]`: the chain index of the physics' joint `i`.
     to_chain: Vec<usize>,
+    /// The straight moves worked out so far, shared with arms of the same scene.
+    lines: Arc<LineCache>,
 }
 
 impl ArmKinematics {
@@ -69,7 +74,19 @@ impl ArmKinematics {
             base: Pose::from_parts(Vector::new(x, y, z), Rotation::from_rotation_z(yaw)),
             base_yaw: yaw as f64,
             to_chain,
+            lines: Arc::default(),
         })
+    }
+
+    /// The straight moves this arm has worked out (see [`LineCache`]).
+    pub fn lines(&self) -> &Arc<LineCache> {
+        &self.lines
+    }
+
+    /// Shares `lines` with another arm of the same scene (same description, placement and
+    /// robot configuration), so that moves worked out in one world serve the next.
+    pub fn share_lines(&mut self, lines: &Arc<LineCache>) {
+        self.lines = lines.clone();
     }
 
     pub fn kinematics(&self) -> &Kinematics {

@@ -26,6 +26,8 @@ pub struct PhysicsEnv {
     state: State,
     steps: u32,
     last: Option<PrimitiveReport>,
+    /// The straight moves worked out in earlier episodes' worlds.
+    lines: std::sync::Arc<crate::motion::LineCache>,
 }
 
 impl PhysicsEnv {
@@ -47,6 +49,7 @@ impl PhysicsEnv {
             state,
             steps: 0,
             last: None,
+            lines: Default::default(),
         })
     }
 
@@ -111,10 +114,11 @@ impl Env for PhysicsEnv {
     fn reset(&mut self, seed: u64) -> StateCode {
         self.state = self.scene.initial_state(seed);
         // The scene was checked when the environment was made, so its initial states build.
-        let (mut world, arm) = self
+        let (mut world, mut arm) = self
             .builder
             .build(&self.state)
             .expect("the scene's initial states build");
+        arm.share_lines(&self.lines);
         if let Some(hooks) = &mut self.hooks {
             world.set_step_hook(Some(hooks()));
         }

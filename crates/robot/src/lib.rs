@@ -45,5 +45,5 @@ pub use kinematics::{
     IkError, IkSolver, JacobianSolver, JointLimits, Kinematics, KinematicsError, ToolPose,
     ToolTarget,
 };
-pub use motion::{MotionError, MoveEnd, Mover};
+pub use motion::{LineCache, MotionError, MoveEnd, Mover};
 pub use primitives::{PrimitiveReport, execute};

@@ -1,6 +1,9 @@
 //! Motion: joint-space trajectories with speed and acceleration limits, and straight tool
 //! moves through inverse kinematics, tracked by the joint motors at a control rate.
 
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, PoisonError};
+
 use tabletop_physics::{PhysicsError, Real, Vector, World};
 use thiserror::Error;
 
@@ -37,13 +40,73 @@ pub enum MoveEnd {
     Broken,
 }
 
+/// Joints at times from the start of a move (seconds), followed linearly between them.
+type Knots = Vec<(f64, Vec<f64>)>;
+
+/// Straight tool moves worked out before, by where they start (the commanded joints, bit for
+/// bit), where they go and how fast: the primitives repeat the same moves between the same cells,
+/// and each costs an inverse-kinematics solve every 5 mm. A hit is the very knots the solves
+/// would give, so that results do not change; the cache is emptied when it holds
+/// [`LineCache::CAPACITY`] moves.
+#[derive(Debug, Default)]
+pub struct LineCache {
+    lines: Mutex<HashMap<Vec<u64>, Arc<Knots>>>,
+    hits: std::sync::atomic::AtomicU64,
+}
+
+impl LineCache {
+    /// Moves kept at most: a few megabytes.
+    pub const CAPACITY: usize = 4096;
+
+    fn key(command: &[f64], position: Vector, speed: Real) -> Vec<u64> {
+        let mut key: Vec<u64> = command.iter().map(|q| q.to_bits()).collect();
+        key.extend([position.x, position.y, position.z, speed].map(|v| v.to_bits() as u64));
+        key
+    }
+
+    /// Moves kept.
+    pub fn len(&self) -> usize {
+        self.lines
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .len()
+    }
+
+    /// Moves served from the cache so far.
+    pub fn hits(&self) -> u64 {
+        self.hits.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn get(&self, key: &[u64]) -> Option<Arc<Knots>> {
+        let lines = self.lines.lock().unwrap_or_else(PoisonError::into_inner);
+        let hit = lines.get(key).cloned();
+        if hit.is_some() {
+            self.hits.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        hit
+    }
+
+    fn insert(&self, key: Vec<u64>, knots: Arc<Knots>) {
+        let mut lines = self.lines.lock().unwrap_or_else(PoisonError::into_inner);
+        if lines.len() >= Self::CAPACITY {
+            lines.clear();
+        }
+        lines.insert(key, knots);
+    }
+}
+
 /// Drives the arm of a world for one primitive, within the primitive's time limit.
 pub struct Mover<'a> {
     pub world: &'a mut World,
     arm: &'a ArmKinematics,
     config: &'a RobotConfig,
-    /// The commanded joints (physics order).
+    /// The commanded joints (physics order), and the tool point they put the tool at.
     command: Vec<f64>,
+    commanded_tool: Vector,
     started: f64,
     steps_per_tick: usize,
 }
@@ -54,12 +117,13 @@ fn array(v: Vector) -> [Real; 3] {
 
 impl<'a> Mover<'a> {
     pub fn new(world: &'a mut World, arm: &'a ArmKinematics, config: &'a RobotConfig) -> Mover<'a> {
-        let command = world.arm().targets().iter().map(|&q| q as f64).collect();
+        let command: Vec<f64> = world.arm().targets().iter().map(|&q| q as f64).collect();
         let steps_per_tick = ((1.0 / config.control_rate) / world.time_step() as f64)
             .round()
             .max(1.0) as usize;
         Mover {
             started: world.time(),
+            commanded_tool: arm.tool_position(&command),
             world,
             arm,
             config,
@@ -70,7 +134,13 @@ impl<'a> Mover<'a> {
 
     /// The commanded tool point: where the tool is headed.
     pub fn commanded_tool(&self) -> Vector {
-        self.arm.tool_position(&self.command)
+        self.commanded_tool
+    }
+
+    /// Commands the joints `q`: the tool point is worked out once per command, not per read.
+    fn set_command(&mut self, q: Vec<f64>) {
+        self.commanded_tool = self.arm.tool_position(&q);
+        self.command = q;
     }
 
     fn tick(&mut self) -> Result<(), MotionError> {
@@ -111,7 +181,7 @@ impl<'a> Mover<'a> {
             } else {
                 1.0
             };
-            self.command = q0.iter().zip(q1).map(|(a, b)| a + (b - a) * s).collect();
+            self.set_command(q0.iter().zip(q1).map(|(a, b)| a + (b - a) * s).collect());
             self.tick()?;
             if self.world.breakage().is_some() {
                 return Ok(self.stop(MoveEnd::Broken));
@@ -138,12 +208,13 @@ impl<'a> Mover<'a> {
 
     /// Holds the arm where it is now.
     fn stop(&mut self, end: MoveEnd) -> MoveEnd {
-        self.command = self
-            .world
-            .joint_positions()
-            .iter()
-            .map(|&q| q as f64)
-            .collect();
+        self.set_command(
+            self.world
+                .joint_positions()
+                .iter()
+                .map(|&q| q as f64)
+                .collect(),
+        );
         let targets: Vec<Real> = self.command.iter().map(|&q| q as Real).collect();
         self.world.set_joint_targets(&targets);
         end
@@ -270,6 +341,20 @@ impl<'a> Mover<'a> {
         speed: Real,
         guard: bool,
     ) -> Result<MoveEnd, MotionError> {
+        let key = LineCache::key(&self.command, position, speed);
+        let knots = match self.arm.lines().get(&key) {
+            Some(knots) => knots,
+            None => {
+                let knots = Arc::new(self.straight_knots(position, speed)?);
+                self.arm.lines().insert(key, knots.clone());
+                knots
+            }
+        };
+        self.follow(&knots, guard)
+    }
+
+    /// The knots of a straight move from the commanded tool point to `position` at `speed`.
+    fn straight_knots(&self, position: Vector, speed: Real) -> Result<Knots, MotionError> {
         let start = self.commanded_tool();
         let length = (position - start).length();
         // Inverse kinematics every 5 mm along the line, each seeded from the last.
@@ -299,7 +384,7 @@ impl<'a> Mover<'a> {
             knots.push((t, q.clone()));
             seed = q;
         }
-        self.follow(&knots, guard)
+        Ok(knots)
     }
 
     /// Moves in a straight line at travel speed, then covers the last `approach_distance`

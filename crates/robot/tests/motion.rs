@@ -86,3 +86,34 @@ fn a_primitive_that_cannot_finish_times_out_with_an_error() {
     assert!(err.to_string().contains("did not reach"), "{err}");
     assert!(world.time() - started < 0.6);
 }
+
+/// A straight move served from the line cache is the move worked out: two worlds built alike,
+/// the second arm sharing the first's cache, end the same move with the same joints, bit for
+/// bit, and the second found the move in the cache.
+#[test]
+fn a_cached_straight_move_is_the_move_worked_out() {
+    let b = builder(RobotConfig::default());
+    let run = |share: Option<&std::sync::Arc<tabletop_robot::LineCache>>| {
+        let (mut world, mut arm) = b.build(&START).unwrap();
+        if let Some(lines) = share {
+            arm.share_lines(lines);
+        }
+        let to = above_cell(&world, 0, b.robot.hover_height);
+        let mut mover = Mover::new(&mut world, &arm, &b.robot);
+        assert_eq!(
+            mover.move_straight(to, 0.8, false).unwrap(),
+            MoveEnd::Arrived
+        );
+        let joints: Vec<u32> = world
+            .joint_positions()
+            .iter()
+            .map(|q| q.to_bits())
+            .collect();
+        (joints, arm.lines().clone())
+    };
+    let (first, lines) = run(None);
+    assert_eq!(lines.len(), 1, "the move was kept");
+    let (second, _) = run(Some(&lines));
+    assert_eq!(first, second);
+    assert_eq!(lines.hits(), 1, "the second move was the first's");
+}
