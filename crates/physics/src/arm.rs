@@ -322,6 +322,10 @@ pub struct Arm {
     pub joints: Vec<ArmJoint>,
     /// Every link with a body: (URDF link name, body).
     pub links: Vec<(String, RigidBodyHandle)>,
+    /// Every link folded into another's body: (URDF link name, body, its frame in the body's).
+    pub folded_links: Vec<(String, RigidBodyHandle, Pose)>,
+    /// Every collider of the arm and the URDF link it came from.
+    pub collider_links: Vec<(ColliderHandle, String)>,
     /// The body the tool point is fixed to, and the tool frame in that body's frame.
     tool_body: RigidBodyHandle,
     tool_offset: Pose,
@@ -376,7 +380,8 @@ impl Arm {
             shift: base,
             ..Default::default()
         };
-        let urdf = UrdfRobot::from_robot(&model.robot, options, &model.mesh_dir);
+        let mut urdf = UrdfRobot::from_robot(&model.robot, options, &model.mesh_dir);
+        let folded = crate::fold::fold_fixed_links(&mut urdf, &model.robot);
         let link_names: Vec<String> = urdf
             .links
             .iter()
@@ -393,6 +398,21 @@ impl Arm {
             .iter()
             .cloned()
             .zip(handles.links.iter().map(|l| l.body))
+            .collect();
+        // Each collider by the URDF link it came from: a folded link's ride on another's body.
+        let mut collider_links: Vec<(ColliderHandle, String)> = Vec::new();
+        for (name, link) in link_names.iter().zip(&handles.links) {
+            for (i, collider) in link.colliders.iter().enumerate() {
+                let owner = folded
+                    .iter()
+                    .find(|f| handles.links[f.into].body == link.body && f.colliders.contains(&i))
+                    .map_or(name, |f| &f.name);
+                collider_links.push((collider.handle, owner.clone()));
+            }
+        }
+        let folded_links: Vec<(String, RigidBodyHandle, Pose)> = folded
+            .iter()
+            .map(|f| (f.name.clone(), handles.links[f.into].body, f.offset))
             .collect();
 
         let mut joints = Vec::new();
@@ -435,17 +455,19 @@ impl Arm {
             Self::frame_on_body(model, &config.tool_link, &link_names, &links)?;
         let (suction_body, _) =
             Self::frame_on_body(model, &config.suction_link, &link_names, &links)?;
-        let suction_collider =
-            *bodies[suction_body]
-                .colliders()
-                .first()
-                .ok_or_else(|| PhysicsError::Urdf {
-                    source_name: model.source_name.clone(),
-                    message: format!(
-                        "the suction link `{}` (physics.arm.suction_link) has no collision shape",
-                        config.suction_link
-                    ),
-                })?;
+        let suction_collider = collider_links
+            .iter()
+            .find(|(_, owner)| *owner == config.suction_link)
+            .map(|(handle, _)| *handle)
+            // An empty frame link: its body's first collider, as the loader squeezed it out.
+            .or_else(|| bodies[suction_body].colliders().first().copied())
+            .ok_or_else(|| PhysicsError::Urdf {
+                source_name: model.source_name.clone(),
+                message: format!(
+                    "the suction link `{}` (physics.arm.suction_link) has no collision shape",
+                    config.suction_link
+                ),
+            })?;
         for (field, len) in [
             ("ready_pose", config.ready_pose.len()),
             ("posture", config.posture.len()),
@@ -470,6 +492,8 @@ impl Arm {
             targets: vec![0.0; joints.len()],
             joints,
             links,
+            folded_links,
+            collider_links,
             tool_body,
             tool_offset,
             suction_collider,

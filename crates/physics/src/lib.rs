@@ -7,6 +7,7 @@ mod breakage;
 mod config;
 mod dirt;
 mod error;
+mod fold;
 mod layout;
 mod world;
 

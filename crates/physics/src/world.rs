@@ -157,10 +157,8 @@ impl World {
             &mut physics.multibody_joints,
             arm_colliders,
         )?;
-        for (name, body) in &arm.links {
-            for &collider in physics.bodies[*body].colliders() {
-                names.insert(collider, name.clone());
-            }
+        for (collider, name) in &arm.collider_links {
+            names.insert(*collider, name.clone());
         }
 
         // The cup: an upright cylinder (rapier's lies along y: turned to z). Its contact forces
@@ -513,12 +511,20 @@ impl World {
         self.tool_target = target;
     }
 
-    /// Each arm link with a body: its URDF name and its pose in the world.
+    /// Each arm link with a body, or folded into one: its URDF name and its pose in the world.
     pub fn link_poses(&self) -> impl Iterator<Item = (&str, Pose)> + '_ {
-        self.arm
+        let bodies = &self.physics.bodies;
+        let kept = self
+            .arm
             .links
             .iter()
-            .map(|(name, body)| (name.as_str(), *self.physics.bodies[*body].position()))
+            .map(|(name, body)| (name.as_str(), *bodies[*body].position()));
+        let folded = self
+            .arm
+            .folded_links
+            .iter()
+            .map(|(name, body, offset)| (name.as_str(), *bodies[*body].position() * *offset));
+        kept.chain(folded)
     }
 
     /// Steps for `seconds` of simulated time.

@@ -179,14 +179,16 @@ fn an_arm_with_stl_obj_and_dae_meshes_loads_and_collides() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/assets/mesh_arm.urdf");
     let model = ArmModel::from_file(&path).unwrap();
     let mut world = World::new(&PhysicsConfig::default(), 3, 1, &model, 1, 0).unwrap();
-    // Every link with a collision element got its collider, meshes included.
-    let with_shapes = world
+    // Every link with a collision element got its collider, meshes included (some on the body
+    // of the link they are fixed to).
+    let mut with_shapes: Vec<&str> = world
         .arm()
-        .links
+        .collider_links
         .iter()
-        .filter(|(_, body)| !world.physics().bodies[*body].colliders().is_empty())
-        .count();
-    assert_eq!(with_shapes, 8);
+        .map(|(_, link)| link.as_str())
+        .collect();
+    with_shapes.dedup();
+    assert_eq!(with_shapes.len(), 8, "{with_shapes:?}");
     world.run_for(0.5).unwrap();
     assert_eq!(world.breakage(), None);
     // A missing mesh is an error naming the link and the file, not a silently absent collider.
@@ -204,4 +206,47 @@ fn an_arm_with_stl_obj_and_dae_meshes_loads_and_collides() {
         "{err}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The shipped arm's suction cup hangs from wrist 3 on a fixed joint: it is folded into wrist
+/// 3's body (one multibody link fewer to step), its collider keeps its own name and place, its
+/// frame is still reported, and the arm weighs what its URDF says.
+#[test]
+fn a_link_on_a_fixed_joint_rides_on_its_parents_body() {
+    let mut w = world(3, 1, 1, 0);
+    // Mass properties are worked out at the first step.
+    w.step().unwrap();
+    let arm = w.arm();
+    let bodies = &w.physics().bodies;
+    let names: Vec<&str> = arm.links.iter().map(|(n, _)| n.as_str()).collect();
+    assert!(!names.contains(&"suction_cup"), "{names:?}");
+    assert_eq!(names.len(), 7, "base, six moving links: {names:?}");
+    let (_, wrist_3) = arm.links.iter().find(|(n, _)| n == "wrist_3_link").unwrap();
+    assert_eq!(arm.suction_body, *wrist_3);
+    let owner = arm
+        .collider_links
+        .iter()
+        .find(|(c, _)| *c == arm.suction_collider)
+        .map(|(_, n)| n.as_str());
+    assert_eq!(owner, Some("suction_cup"));
+    // The pad's collider 3 cm + 2 cm (its centre) along wrist 3's axis, as the URDF places it.
+    let local = *w.physics().colliders[arm.suction_collider]
+        .position_wrt_parent()
+        .unwrap();
+    assert!(
+        (local.translation - Vector::new(0.0, 0.0, 0.05)).length() < 1e-5,
+        "{local:?}"
+    );
+    let wrist = bodies[*wrist_3].position();
+    let frame = w.link_poses().find(|(n, _)| *n == "suction_cup").unwrap().1;
+    assert!(((wrist.inverse() * frame).translation - Vector::new(0.0, 0.0, 0.03)).length() < 1e-5);
+    // The URDF's moving links weigh 17.1 kg, the suction cup's 0.1 kg now in wrist 3's body.
+    let moving: f32 = arm
+        .links
+        .iter()
+        .filter(|(n, _)| n != "base_link")
+        .map(|(_, b)| bodies[*b].mass())
+        .sum();
+    assert!((moving - 17.1).abs() < 1e-3, "{moving}");
+    assert!((bodies[*wrist_3].mass() - 0.3).abs() < 1e-5);
 }
