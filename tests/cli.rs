@@ -498,6 +498,14 @@ fn bad_physics_in_a_scene_is_refused_naming_the_file_and_the_field() {
             "physics.time_step",
         ),
         (
+            scene("long_step.toml", "[physics]\ntime_step = 10.0\n"),
+            "physics.time_step = 10: expected seconds in [1e-4, 0.05]",
+        ),
+        (
+            scene("heavy.toml", "[physics.cup]\nmass = 1e9\n"),
+            "physics.cup.mass = 1000000000: expected kg in [1e-3, 100]",
+        ),
+        (
             scene("robot.toml", "[robot]\nhover_height = 0\n"),
             "robot.hover_height",
         ),

@@ -342,58 +342,14 @@ impl Default for DirtConfig {
 }
 
 impl PhysicsConfig {
-    /// Checks every number's range; the message names the field (as `physics.table.cell_size`).
+    /// Checks every number's range; the message names the field (as `physics.table.cell_size`)
+    /// and what it accepts. The ranges are wide (time steps of 0.1 ms to 50 ms, masses of 1 g to
+    /// 100 kg, motor gains over eight decades), but bounded: a number outside them is a typo or
+    /// another unit, never a world worth simulating.
     pub fn validate(&self) -> Result<(), String> {
-        let positive = [
-            ("physics.time_step", self.time_step),
-            ("physics.table.cell_size", self.table.cell_size),
-            ("physics.table.thickness", self.table.thickness),
-            ("physics.cup.radius", self.cup.radius),
-            ("physics.cup.height", self.cup.height),
-            ("physics.cup.mass", self.cup.mass),
-            ("physics.sponge.size[0]", self.sponge.size[0]),
-            ("physics.sponge.size[1]", self.sponge.size[1]),
-            ("physics.sponge.size[2]", self.sponge.size[2]),
-            ("physics.sponge.mass", self.sponge.mass),
-            ("physics.suction.tolerance", self.suction.tolerance),
-            ("physics.breakage.window", self.breakage.window),
-            (
-                "physics.breakage.table_impulse",
-                self.breakage.table_impulse,
-            ),
-            (
-                "physics.breakage.contact_impulse",
-                self.breakage.contact_impulse,
-            ),
-            ("physics.arm.motor_stiffness", self.arm.motor_stiffness),
-            ("physics.arm.default_max_force", self.arm.default_max_force),
-        ];
-        for (field, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(format!("{field} = {value}: expected a positive number"));
-            }
-        }
-        let non_negative = [
-            ("physics.table.margin", self.table.margin),
-            ("physics.table.friction", self.table.friction),
-            ("physics.cup.friction", self.cup.friction),
-            ("physics.sponge.friction", self.sponge.friction),
-            ("physics.arm.motor_damping", self.arm.motor_damping),
-            ("physics.dirt.min_wipe_speed", self.dirt.min_wipe_speed),
-        ];
-        for (field, value) in non_negative {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(format!("{field} = {value}: expected a number ≥ 0"));
-            }
-        }
-        let unit = [
-            ("physics.cup.restitution", self.cup.restitution),
-            ("physics.sponge.restitution", self.sponge.restitution),
-            ("physics.dirt.clean_fraction", self.dirt.clean_fraction),
-        ];
-        for (field, value) in unit {
-            if !(0.0..=1.0).contains(&value) {
-                return Err(format!("{field} = {value}: expected a number in [0, 1]"));
+        for (field, value, range) in self.ranged() {
+            if !range.accepts(value) {
+                return Err(format!("{field} = {value}: expected {}", range.says));
             }
         }
         if let Some(tool) = &self.arm.tool {
@@ -472,5 +428,124 @@ impl PhysicsConfig {
             ));
         }
         Ok(())
+    }
+}
+
+/// What a number of the `[physics]` table accepts: `lo` (excluded when `open`) to `hi`, and the
+/// range as a message says it.
+#[derive(Clone, Copy, Debug)]
+struct Accepted {
+    lo: f32,
+    open: bool,
+    hi: f32,
+    says: &'static str,
+}
+
+impl Accepted {
+    const fn closed(lo: f32, hi: f32, says: &'static str) -> Accepted {
+        Accepted {
+            lo,
+            open: false,
+            hi,
+            says,
+        }
+    }
+
+    const fn above(lo: f32, hi: f32, says: &'static str) -> Accepted {
+        Accepted {
+            lo,
+            open: true,
+            hi,
+            says,
+        }
+    }
+
+    fn accepts(&self, value: f32) -> bool {
+        let low = if self.open {
+            value > self.lo
+        } else {
+            value >= self.lo
+        };
+        value.is_finite() && low && value <= self.hi
+    }
+}
+
+const TIME_STEP: Accepted = Accepted::closed(1e-4, 0.05, "seconds in [1e-4, 0.05]");
+const GRAVITY: Accepted = Accepted::closed(-100.0, 0.0, "m/s² in [-100, 0] (world z is up)");
+const PLACE: Accepted = Accepted::closed(-10.0, 10.0, "metres in [-10, 10]");
+const ANGLE: Accepted = Accepted::closed(
+    -2.0 * std::f32::consts::PI,
+    2.0 * std::f32::consts::PI,
+    "radians in [-2π, 2π]",
+);
+const LENGTH: Accepted = Accepted::above(0.0, 1.0, "metres in (0, 1]");
+const MARGIN: Accepted = Accepted::closed(0.0, 1.0, "metres in [0, 1]");
+const OBJECT_SIZE: Accepted = Accepted::above(0.0, 0.5, "metres in (0, 0.5]");
+const MASS: Accepted = Accepted::closed(1e-3, 100.0, "kg in [1e-3, 100]");
+const FRICTION: Accepted = Accepted::closed(0.0, 10.0, "a coefficient in [0, 10]");
+const UNIT: Accepted = Accepted::closed(0.0, 1.0, "a number in [0, 1]");
+const TOLERANCE: Accepted = Accepted::above(0.0, 0.05, "metres in (0, 0.05]");
+const WINDOW: Accepted = Accepted::above(0.0, 1.0, "seconds in (0, 1]");
+const IMPULSE: Accepted = Accepted::above(0.0, 1e3, "N·s in (0, 1e3]");
+const STIFFNESS: Accepted = Accepted::closed(1.0, 1e8, "a number in [1, 1e8] (1/s² per rad)");
+const DAMPING: Accepted = Accepted::closed(0.0, 1e6, "a number in [0, 1e6] (1/s per rad/s)");
+const FORCE: Accepted = Accepted::above(0.0, 1e5, "N·m in (0, 1e5]");
+const SPEED: Accepted = Accepted::closed(0.0, 10.0, "m/s in [0, 10]");
+
+impl PhysicsConfig {
+    /// Every ranged number of the table: its field, its value and what it accepts.
+    fn ranged(&self) -> Vec<(String, f32, Accepted)> {
+        let (t, a, c, s) = (&self.table, &self.arm, &self.cup, &self.sponge);
+        let mut numbers: Vec<(String, f32, Accepted)> = [
+            ("time_step", self.time_step, TIME_STEP),
+            ("gravity", self.gravity, GRAVITY),
+            ("table.cell_size", t.cell_size, LENGTH),
+            ("table.grid_center[0]", t.grid_center[0], PLACE),
+            ("table.grid_center[1]", t.grid_center[1], PLACE),
+            ("table.top_height", t.top_height, PLACE),
+            ("table.thickness", t.thickness, LENGTH),
+            ("table.margin", t.margin, MARGIN),
+            ("table.friction", t.friction, FRICTION),
+            ("arm.motor_stiffness", a.motor_stiffness, STIFFNESS),
+            ("arm.motor_damping", a.motor_damping, DAMPING),
+            ("arm.default_max_force", a.default_max_force, FORCE),
+            ("cup.radius", c.radius, OBJECT_SIZE),
+            ("cup.height", c.height, OBJECT_SIZE),
+            ("cup.mass", c.mass, MASS),
+            ("cup.friction", c.friction, FRICTION),
+            ("cup.restitution", c.restitution, UNIT),
+            ("sponge.size[0]", s.size[0], OBJECT_SIZE),
+            ("sponge.size[1]", s.size[1], OBJECT_SIZE),
+            ("sponge.size[2]", s.size[2], OBJECT_SIZE),
+            ("sponge.mass", s.mass, MASS),
+            ("sponge.friction", s.friction, FRICTION),
+            ("sponge.restitution", s.restitution, UNIT),
+            ("suction.tolerance", self.suction.tolerance, TOLERANCE),
+            ("breakage.window", self.breakage.window, WINDOW),
+            (
+                "breakage.table_impulse",
+                self.breakage.table_impulse,
+                IMPULSE,
+            ),
+            (
+                "breakage.contact_impulse",
+                self.breakage.contact_impulse,
+                IMPULSE,
+            ),
+            ("dirt.clean_fraction", self.dirt.clean_fraction, UNIT),
+            ("dirt.min_wipe_speed", self.dirt.min_wipe_speed, SPEED),
+        ]
+        .into_iter()
+        .map(|(field, value, range)| (format!("physics.{field}"), value, range))
+        .collect();
+        for i in 0..3 {
+            numbers.push((
+                format!("physics.arm.base_position[{i}]"),
+                a.base_position[i],
+                PLACE,
+            ));
+            numbers.push((format!("physics.arm.base_rpy[{i}]"), a.base_rpy[i], ANGLE));
+        }
+        numbers
     }
 }

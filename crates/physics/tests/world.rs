@@ -174,6 +174,74 @@ fn physics_config_has_defaults_and_refuses_unknown_fields() {
     assert!(err.contains("colour"), "{err}");
 }
 
+/// Every number of `[physics]` has bounds: the ends are accepted, beyond them (or NaN) is
+/// refused with the field and the range it accepts.
+#[test]
+fn physics_numbers_out_of_their_range_are_refused_naming_the_range() {
+    let check = |toml_text: &str| {
+        toml::from_str::<PhysicsConfig>(toml_text)
+            .unwrap()
+            .validate()
+    };
+    for accepted in [
+        "time_step = 1e-4",
+        "time_step = 0.05",
+        "gravity = 0",
+        "gravity = -100",
+        "[cup]\nmass = 1e-3",
+        "[sponge]\nmass = 100",
+        "[table]\nfriction = 10",
+        "[arm]\nmotor_stiffness = 1e8",
+        "[arm]\nmotor_damping = 1e6",
+        "[arm]\nbase_rpy = [6.28, 0, 0]",
+    ] {
+        assert_eq!(check(accepted), Ok(()), "{accepted}");
+    }
+    for (refused, says) in [
+        (
+            "time_step = 10",
+            "physics.time_step = 10: expected seconds in [1e-4, 0.05]",
+        ),
+        ("time_step = 0", "physics.time_step = 0: expected seconds"),
+        (
+            "gravity = nan",
+            "physics.gravity = NaN: expected m/s² in [-100, 0]",
+        ),
+        ("gravity = 9.81", "physics.gravity = 9.81"),
+        (
+            "[cup]\nmass = 1e9",
+            "physics.cup.mass = 1000000000: expected kg in [1e-3, 100]",
+        ),
+        (
+            "[sponge]\nfriction = 1e6",
+            "physics.sponge.friction = 1000000",
+        ),
+        (
+            "[arm]\nmotor_stiffness = 1e12",
+            "physics.arm.motor_stiffness",
+        ),
+        (
+            "[arm]\nmotor_damping = -1",
+            "physics.arm.motor_damping = -1",
+        ),
+        (
+            "[arm]\nbase_position = [0, 0, inf]",
+            "physics.arm.base_position[2] = inf",
+        ),
+        (
+            "[table]\ntop_height = 20",
+            "physics.table.top_height = 20: expected metres in [-10, 10]",
+        ),
+        (
+            "[breakage]\nwindow = 5",
+            "physics.breakage.window = 5: expected seconds in (0, 1]",
+        ),
+    ] {
+        let err = check(refused).unwrap_err();
+        assert!(err.contains(says), "{refused}: {err}");
+    }
+}
+
 #[test]
 fn an_arm_with_stl_obj_and_dae_meshes_loads_and_collides() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/assets/mesh_arm.urdf");

@@ -12,29 +12,31 @@ fn cases() -> Vec<(&'static str, Tweak)> {
     vec![
         ("time_step 1e-4", |c| c.time_step = 1e-4),
         ("time_step 0.05", |c| c.time_step = 0.05),
-        ("time_step 10", |c| c.time_step = 10.0),
-        ("cup.mass 1e-9", |c| c.cup.mass = 1e-9),
-        ("cup.mass 1e9", |c| c.cup.mass = 1e9),
-        ("sponge.mass 1e9", |c| c.sponge.mass = 1e9),
+        ("gravity 0", |c| c.gravity = 0.0),
+        ("gravity -100", |c| c.gravity = -100.0),
+        ("cup.mass 1e-3", |c| c.cup.mass = 1e-3),
+        ("cup.mass 100", |c| c.cup.mass = 100.0),
+        ("sponge.mass 100", |c| c.sponge.mass = 100.0),
         ("frictions 0", |c| {
             c.table.friction = 0.0;
             c.cup.friction = 0.0;
             c.sponge.friction = 0.0;
         }),
-        ("frictions 1e6", |c| {
-            c.table.friction = 1e6;
-            c.cup.friction = 1e6;
-            c.sponge.friction = 1e6;
+        ("frictions 10", |c| {
+            c.table.friction = 10.0;
+            c.cup.friction = 10.0;
+            c.sponge.friction = 10.0;
         }),
         ("restitution 1", |c| {
             c.cup.restitution = 1.0;
             c.sponge.restitution = 1.0;
         }),
-        ("motor_stiffness 1e-6", |c| c.arm.motor_stiffness = 1e-6),
-        ("motor_stiffness 1e12", |c| c.arm.motor_stiffness = 1e12),
+        ("motor_stiffness 1", |c| c.arm.motor_stiffness = 1.0),
+        ("motor_stiffness 1e8", |c| c.arm.motor_stiffness = 1e8),
         ("motor_damping 0", |c| c.arm.motor_damping = 0.0),
-        ("motor_damping 1e12", |c| c.arm.motor_damping = 1e12),
+        ("motor_damping 1e6", |c| c.arm.motor_damping = 1e6),
         ("default_max_force 1e-6", |c| c.arm.default_max_force = 1e-6),
+        ("default_max_force 1e5", |c| c.arm.default_max_force = 1e5),
     ]
 }
 
