@@ -98,8 +98,11 @@ impl Curves {
         );
     }
 
-    fn finish(self) -> Result<()> {
-        self.recorder.flush();
+    fn finish(self, path: &Path) -> Result<()> {
+        // Ended and checked before it is moved into place: never a torn file under its name.
+        self.recorder
+            .finish()
+            .map_err(|e| anyhow!("--rerun {}: {e}", path.display()))?;
         self.file.commit()
     }
 }
@@ -143,8 +146,8 @@ pub fn run(args: TrainArgs) -> Result<()> {
     };
     let finished = run.train(&mut observer, &interrupted)?;
     progress.finish_and_clear();
-    if let Some(curves) = observer.curves.take() {
-        curves.finish()?;
+    if let (Some(curves), Some(path)) = (observer.curves.take(), &args.rerun) {
+        curves.finish(path)?;
     }
     if !finished {
         bail!(

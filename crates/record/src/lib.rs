@@ -14,6 +14,7 @@
 //! - per training episode (timeline `episode`): `training/return`,
 //!   `training/moving_average`, `training/failures`, `training/epsilon`.
 
+mod file;
 mod scene;
 
 use std::path::Path;
@@ -26,6 +27,7 @@ use rerun::{RecordingStream, RecordingStreamBuilder};
 use tabletop_physics::{ArmModel, Object, StepHook, World};
 use thiserror::Error;
 
+pub use file::read_recording;
 pub use scene::{CLEAN_COLOR, DIRTY_COLOR, cell_color};
 
 /// What can go wrong making or writing a recording.
@@ -33,6 +35,10 @@ pub use scene::{CLEAN_COLOR, DIRTY_COLOR, cell_color};
 pub enum RecordError {
     #[error("cannot record: {0}")]
     Rerun(#[from] rerun::RecordingStreamError),
+    #[error("cannot write the recording: {0}")]
+    Write(String),
+    #[error("not a whole recording: {0}")]
+    Read(String),
 }
 
 /// Where frames stand: the rate, the next frame's time, the offset that makes `sim_time` run on
@@ -54,6 +60,8 @@ pub struct Recorder {
     frames: Arc<Mutex<Frames>>,
     /// Whether the per-action plots have their series names yet.
     series_named: Arc<Mutex<bool>>,
+    /// The file written, for a recording saved to one.
+    file: Option<file::RecordingFile>,
 }
 
 /// One grid step, as the recording shows it.
@@ -84,19 +92,29 @@ impl Recorder {
                 broken: false,
             })),
             series_named: Arc::new(Mutex::new(false)),
+            file: None,
         }
+    }
+
+    /// A recording written to `path` with `layout`: nothing written is lost unseen (see
+    /// [`Recorder::finish`]).
+    fn save_with(path: &Path, layout: Blueprint, rate_hz: f64) -> Result<Recorder, RecordError> {
+        let file = file::RecordingFile::create(path)?;
+        let stream = builder(layout).set_sinks(vec![file.sink()])?;
+        Ok(Recorder {
+            file: Some(file),
+            ..Recorder::with_stream(stream, rate_hz)
+        })
     }
 
     /// A recording written to `path` (`.rrd`), `rate_hz` frames per simulated second.
     pub fn save(path: &Path, rate_hz: f64) -> Result<Recorder, RecordError> {
-        let stream = builder(arm_layout()).save(path)?;
-        Ok(Recorder::with_stream(stream, rate_hz))
+        Recorder::save_with(path, arm_layout(), rate_hz)
     }
 
     /// A recording of training curves only, written to `path`.
     pub fn save_curves(path: &Path) -> Result<Recorder, RecordError> {
-        let stream = builder(curves_layout()).save(path)?;
-        Ok(Recorder::with_stream(stream, 30.0))
+        Recorder::save_with(path, curves_layout(), 30.0)
     }
 
     /// A recording streamed to a running viewer (rerun's default address when `url` is None).
@@ -249,6 +267,21 @@ impl Recorder {
     /// Writes out what is buffered.
     pub fn flush(&self) {
         let _ = self.stream.flush_blocking();
+    }
+
+    /// Writes out what is buffered and, for a recording saved to a file, ends the file (the
+    /// end-of-stream marker and footer): the file is then whole, or this is the first error
+    /// writing it (a full disk). What clones log afterwards is dropped.
+    pub fn finish(&self) -> Result<(), RecordError> {
+        let flushed = self
+            .stream
+            .flush_blocking()
+            .map_err(|e| RecordError::Write(e.to_string()));
+        match &self.file {
+            // The file's own error, the first, says more than the flush's.
+            Some(file) => file.finish().and(flushed),
+            None => flushed,
+        }
     }
 }
 

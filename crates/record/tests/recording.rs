@@ -255,3 +255,47 @@ fn a_recording_opens_on_the_arm_first_and_large() {
         assert!(text.contains(needle), "no {needle} in the blueprint");
     }
 }
+
+/// `finish` ends a recording file (rerun's end-of-stream footer) while the recorder is still
+/// alive, and returns the first failed write: a full disk (`/dev/full`) is an error, not a torn
+/// recording passed off as whole (rerun's own file sink only logged it). `read_recording`
+/// refuses a file cut short anywhere.
+#[test]
+fn finish_ends_the_file_and_reports_a_failed_write() {
+    let dir = tempfile_dir();
+    let path = dir.join("curves.rrd");
+    let log = |recorder: &Recorder| {
+        for episode in 0..200 {
+            recorder
+                .log_training_episode(episode, -1.0, -0.5, episode, 0.1)
+                .unwrap();
+        }
+    };
+    let recorder = Recorder::save_curves(&path).unwrap();
+    log(&recorder);
+    recorder.finish().unwrap();
+    let messages = tabletop_record::read_recording(&path).unwrap();
+    assert!(messages > 2, "{messages} messages");
+    let bytes = std::fs::read(&path).unwrap();
+    for cut in [8, bytes.len() / 2, bytes.len() - 1] {
+        let torn = dir.join(format!("cut{cut}.rrd"));
+        std::fs::write(&torn, &bytes[..cut]).unwrap();
+        assert!(
+            tabletop_record::read_recording(&torn).is_err(),
+            "cut at {cut} of {}",
+            bytes.len()
+        );
+    }
+    drop(recorder);
+    assert_eq!(std::fs::read(&path).unwrap(), bytes, "written after finish");
+    let full = Path::new("/dev/full");
+    if full.exists() {
+        let recorder = Recorder::save_curves(full).unwrap();
+        log(&recorder);
+        let err = recorder.finish().unwrap_err().to_string();
+        assert!(err.contains("No space left on device"), "{err}");
+    } else {
+        eprintln!("no /dev/full here: the failed write is not tried");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
