@@ -100,48 +100,73 @@ fn every_technique_is_deterministic_at_any_thread_count() {
 }
 
 /// Trains `first` episodes, saves the Q-table, the experience and the learner's state as the
-/// CLI does, reads them back into a fresh agent and trains to `total`: the records and the
-/// Q-table are those of an uninterrupted run.
+/// CLI does, reads them back into a fresh agent and trains to the end: the records and the
+/// Q-table, consolidated.
+fn resumed_at(run: &RunSpec, first: u32) -> (Vec<EpisodeRecord>, tabletop_learn::QTable) {
+    let (scene, method) = (run.scene, &run.method);
+    let grid = scene.grid;
+    let mut env = GridEnv::new(scene, run.max_steps);
+    let mut source = method.affordances.build_for_run(grid, run.seed);
+    let mut learner = run.learner(&env);
+    let mut records: Vec<EpisodeRecord> = (0..first)
+        .map(|_| learner.run_episode(&mut env, &mut source, &mut NoObserver))
+        .collect();
+    let q_bytes = Checkpoint {
+        grid,
+        q: learner.q.clone(),
+    }
+    .to_bytes();
+    let experience = learner.experience().map(|e| e.to_bytes(&grid));
+    let state = learner.state();
+    let stream = source.stream();
+    drop(learner);
+
+    let mut env = GridEnv::new(scene, run.max_steps);
+    let mut source = method.affordances.build_for_run(grid, run.seed);
+    if let Some(stream) = stream {
+        source.set_stream(stream);
+    }
+    let mut learner = run.learner(&env).resume(state);
+    learner.q = Checkpoint::from_bytes(&q_bytes).unwrap().q;
+    if let Some(bytes) = experience {
+        let e = Experience::from_bytes(&bytes, &grid, method.techniques, run.max_steps);
+        learner.set_experience(e.unwrap());
+    }
+    records.extend(
+        (first..run.episodes).map(|_| learner.run_episode(&mut env, &mut source, &mut NoObserver)),
+    );
+    learner.consolidate();
+    (records, learner.q)
+}
+
+/// Every technique, resumed from a save at 50 episodes, goes on as if uninterrupted; the best
+/// method (as `tabletop train --best` runs it) from a save at every third episode up to 120.
+/// (The explorer's last route was not saved: resumed at 42, the best method on 3x1 missed that
+/// its route had got shorter, and went another way.)
 #[test]
 fn every_technique_resumes_as_if_uninterrupted() {
     let scene = Scene::paper(3, 1).unwrap();
-    let grid = scene.grid;
-    for method in variants() {
-        let run = spec(scene, method.clone(), 120, 5);
-        let uninterrupted = run.run();
-
-        let mut env = GridEnv::new(scene, run.max_steps);
-        let mut source = method.affordances.build_for_run(grid, run.seed);
-        let mut learner = run.learner(&env);
-        let mut records: Vec<EpisodeRecord> = (0..50)
-            .map(|_| learner.run_episode(&mut env, &mut source, &mut NoObserver))
-            .collect();
-        let q_bytes = Checkpoint {
-            grid,
-            q: learner.q.clone(),
-        }
-        .to_bytes();
-        let experience = learner.experience().map(|e| e.to_bytes(&grid));
-        let state = learner.state();
-        let stream = source.stream();
-        drop(learner);
-
-        let mut env = GridEnv::new(scene, run.max_steps);
-        let mut source = method.affordances.build_for_run(grid, run.seed);
-        if let Some(stream) = stream {
-            source.set_stream(stream);
-        }
-        let mut learner = run.learner(&env).resume(state);
-        learner.q = Checkpoint::from_bytes(&q_bytes).unwrap().q;
-        if let Some(bytes) = experience {
-            let e = Experience::from_bytes(&bytes, &grid, method.techniques, run.max_steps);
-            learner.set_experience(e.unwrap());
-        }
-        records
-            .extend((50..120).map(|_| learner.run_episode(&mut env, &mut source, &mut NoObserver)));
-        learner.consolidate();
-        let same = records == uninterrupted.records && learner.q == uninterrupted.q;
-        assert!(same, "{}: the resumed run differs", method.label());
+    let mut cases: Vec<(RunSpec, u32)> = variants()
+        .into_iter()
+        .map(|method| (spec(scene, method, 120, 5), 50))
+        .collect();
+    let best = spec(scene, Method::best(oracle(OracleNoise::Fixed)), 400, 4);
+    cases.extend((3..=120).step_by(3).map(|first| (best.clone(), first)));
+    let mut uninterrupted = std::collections::HashMap::new();
+    for (run, first) in &cases {
+        let whole = uninterrupted
+            .entry((run.method.label(), run.episodes, run.seed))
+            .or_insert_with(|| {
+                let r = run.run();
+                (r.records, r.q)
+            });
+        let (records, q) = resumed_at(run, *first);
+        let same = records == whole.0 && q == whole.1;
+        assert!(
+            same,
+            "{}, resumed at {first}: the resumed run differs",
+            run.method.label()
+        );
     }
 }
 

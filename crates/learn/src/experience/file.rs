@@ -11,9 +11,11 @@ use crate::planning::Sweeper;
 /// `TTEXPERI`; `u32` version; `u32` width, height; the model (see [`Model::write_to`]); `u64`
 /// queued pairs, each `u32` state index, `u8` action, `f32` priority in pop order; (version 2)
 /// `u64` states the steps estimate was fitted on, `u64` fits, `u32` weights (0: none) and each
-/// `f64` weight; (version 3) `u32` times the search's pruning was relaxed; last, the CRC-32 of
-/// everything before it. Version 1 (no estimate) and 2 (no relaxing) files are read.
-pub const EXPERIENCE_VERSION: u32 = 3;
+/// `f64` weight; (version 3) `u32` times the search's pruning was relaxed; (version 4) `u32`
+/// steps of the shortest known route from the last episode's start (`u32::MAX`: none yet);
+/// last, the CRC-32 of everything before it. Version 1 (no estimate), 2 (no relaxing) and 3 (no
+/// route: a resumed run then missed the first route that got shorter) files are read.
+pub const EXPERIENCE_VERSION: u32 = 4;
 const EXPERIENCE_MAGIC: &[u8; 8] = b"TTEXPERI";
 
 impl Experience {
@@ -39,6 +41,7 @@ impl Experience {
             out.extend_from_slice(&w.to_le_bytes());
         }
         out.extend_from_slice(&self.relaxed.to_le_bytes());
+        out.extend_from_slice(&self.route.unwrap_or(u32::MAX).to_le_bytes());
         let crc = crc32fast::hash(&out);
         out.extend_from_slice(&crc.to_le_bytes());
         out
@@ -116,7 +119,11 @@ impl Experience {
             experience.fitted_on = r.u64()? as usize;
             experience.fits = r.u64()?;
             let n = r.u32()? as usize;
-            let after = if version >= 3 { 4 } else { 0 };
+            let after = match version {
+                2 => 0,
+                3 => 4,
+                _ => 8,
+            };
             if n != 0 && n != crate::heuristic::feature_count(grid) || n * 8 + after != r.0.len() {
                 return Err(format!(
                     "it claims a steps estimate of {n} weights in {} bytes",
@@ -140,6 +147,9 @@ impl Experience {
                     super::RELAX_MAX
                 ));
             }
+        }
+        if version >= 4 {
+            experience.route = Some(r.u32()?).filter(|&steps| steps != u32::MAX);
         }
         experience.model = model;
         experience.sweeper = Sweeper::from_entries(&entries);
