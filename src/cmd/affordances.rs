@@ -11,7 +11,7 @@ use tabletop_models::{
 };
 use tabletop_report::Table;
 
-use crate::output::check_new_file;
+use crate::output::claim_new_file;
 use crate::progress::bar;
 pub use tabletop_runs::model_file::{loss_curve_path, read_model, save_model};
 
@@ -188,7 +188,8 @@ pub fn train_model(
 fn run_train(args: TrainArgs) -> Result<()> {
     let config = config(&args)?;
     let dataset = read_dataset(&args.data)?;
-    check_new_file(&args.out, args.force)?;
+    // Held until the model and its curve are written.
+    let _lock = claim_new_file(&args.out, args.force)?;
     let started = std::time::Instant::now();
     let model = train_model(args.model, &dataset, &config)?;
     let seconds = started.elapsed().as_secs_f64();

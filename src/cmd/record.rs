@@ -84,9 +84,12 @@ pub fn run(args: RecordArgs) -> Result<()> {
     let builder = loaded.physics()?;
     let mut env = PhysicsEnv::new(builder.clone(), loaded.scene, args.max_steps)
         .map_err(|e| anyhow!("scene {}: {e}", loaded.source))?;
-    if let Some(out) = &args.out {
-        crate::output::check_new_file(out, args.force)?;
-    }
+    // Held until the recording is in place: a second run on the same file is refused.
+    let _lock = args
+        .out
+        .as_deref()
+        .map(|out| crate::output::claim_new_file(out, args.force))
+        .transpose()?;
     // A file is written under a temporary name and moved into place once complete.
     let file = args.out.as_deref().map(TempFile::new);
     let recorder = match (&file, &args.connect, args.spawn) {
@@ -159,9 +162,14 @@ pub fn run(args: RecordArgs) -> Result<()> {
             s = result.observation;
         }
     }
-    recorder.flush();
-    if let Some(file) = file {
+    if let (Some(file), Some(out)) = (file, &args.out) {
+        // Ended and checked before it is moved into place: never a torn file under its name.
+        recorder
+            .finish()
+            .map_err(|e| anyhow!("{}: {e}", out.display()))?;
         file.commit()?;
+    } else {
+        recorder.flush();
     }
     let target = match (&args.out, &args.connect) {
         (Some(out), _) => out.display().to_string(),

@@ -114,7 +114,7 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         transformer_sizes: args.transformer_sizes.clone(),
         model_steps: args.model_steps,
     };
-    let _lock = tabletop_runs::output::FolderLock::acquire(&args.out)?;
+    let _lock = tabletop_runs::output::OutputLock::acquire(&args.out)?;
     prepare_dir(&args.out, "report.json", args.force, &[])?;
     let pool = {
         let mut builder = rayon::ThreadPoolBuilder::new();

@@ -5,6 +5,7 @@ use std::sync::Once;
 
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
+use plotters_backend::DrawingErrorKind;
 use thiserror::Error;
 
 /// DejaVu Sans, embedded so that plots render the same on any machine (no system fonts needed).
@@ -94,7 +95,7 @@ impl Figure {
         });
         self.draw(path, width, height).map_err(|e| PlotError {
             path: path.display().to_string(),
-            message: e.to_string(),
+            message: message(&*e),
         })
     }
 
@@ -203,6 +204,22 @@ impl Figure {
             let pad = ((hi - lo) * 0.05).max(0.05);
             (lo - pad, hi + pad)
         }
+    }
+}
+
+/// A drawing error's message: a failed write (a full disk) as the system words it, where
+/// plotters would show its image error in debug form.
+fn message(e: &(dyn std::error::Error + 'static)) -> String {
+    type BackendError = <BitMapBackend<'static> as DrawingBackend>::ErrorType;
+    match e.downcast_ref::<DrawingAreaErrorKind<BackendError>>() {
+        Some(DrawingAreaErrorKind::BackendError(DrawingErrorKind::DrawingError(backend))) => {
+            match backend {
+                BackendError::IOError(io) => io.to_string(),
+                BackendError::ImageError(image) => image.to_string(),
+                other => other.to_string(),
+            }
+        }
+        _ => e.to_string(),
     }
 }
 

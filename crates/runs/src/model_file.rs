@@ -6,7 +6,7 @@ use anyhow::{Context, Result, anyhow};
 use tabletop_models::{AffordanceModel, TrainReport};
 use tabletop_report::{Curve, Figure, Stroke};
 
-use crate::output::{write_atomic, write_atomic_with};
+use crate::output::{TempFile, draw_png};
 
 pub fn read_model(path: &Path) -> Result<AffordanceModel> {
     let name = path.display();
@@ -19,9 +19,11 @@ pub fn loss_curve_path(model: &Path) -> PathBuf {
     model.with_extension("loss.png")
 }
 
-/// Writes a model file and its loss curve beside it.
+/// Writes a model file and its loss curve beside it: both under temporary names first, then
+/// moved into place, the model last. A write that fails (a full disk) leaves both old files; a
+/// kill leaves each file whole, and a new model always has its own curve beside it.
 pub fn save_model(model: &AffordanceModel, out: &Path) -> Result<()> {
-    write_atomic(out, &model.to_bytes()?)?;
+    let bytes = model.to_bytes()?;
     let report: TrainReport = serde_json::from_value(model.info.training.clone())?;
     let figure = Figure {
         title: format!(
@@ -41,9 +43,11 @@ pub fn save_model(model: &AffordanceModel, out: &Path) -> Result<()> {
         y_range: None,
     };
     let curve = loss_curve_path(out);
-    write_atomic_with(&curve, |temp| {
-        figure
-            .save_png(temp, 900, 500)
-            .map_err(|e| anyhow!("cannot draw {}: {e}", curve.display()))
-    })
+    let curve_file = TempFile::new(&curve);
+    draw_png(&figure, curve_file.temp(), &curve, (900, 500))?;
+    let model_file = TempFile::new(out);
+    std::fs::write(model_file.temp(), &bytes)
+        .with_context(|| format!("cannot write {}", out.display()))?;
+    curve_file.commit()?;
+    model_file.commit()
 }

@@ -65,6 +65,23 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     })
 }
 
+/// Draws `figure` to `temp`, a PNG that is to go to `path`: a failure names `path`.
+pub fn draw_png(
+    figure: &tabletop_report::Figure,
+    temp: &Path,
+    path: &Path,
+    (width, height): (u32, u32),
+) -> Result<()> {
+    figure
+        .save_png(temp, width, height)
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {}", path.display(), e.message))
+}
+
+/// Draws `figure` to the PNG `path`, atomically.
+pub fn write_png(path: &Path, figure: &tabletop_report::Figure, size: (u32, u32)) -> Result<()> {
+    write_atomic_with(path, |temp| draw_png(figure, temp, path, size))
+}
+
 /// Makes `dir` ready for a run's files. A folder that already holds a run (its `marker` file)
 /// is refused unless `force`, so that a finished run is never replaced by accident. Replacing
 /// one removes its marker before anything new is written, then the files in `stale` (what a
@@ -107,20 +124,41 @@ pub fn check_new_file(path: &Path, force: bool) -> Result<()> {
     Ok(())
 }
 
-/// The lock a run holds on its output folder: `.tabletop.lock`, holding the process id, made
-/// with `create_new` so that two runs cannot both take it. A second run is refused with the
-/// first's id; a lock whose process is gone (a killed run) is taken over. Removed on drop.
+/// The lock a run holds on what it writes: an output folder (`.tabletop.lock` in it) or an
+/// output file (`.NAME.tabletop.lock` beside it), holding the process id, made with
+/// `create_new` so that two runs cannot both take it. A second run is refused with the first's
+/// id; a lock whose process is gone (a killed run) is taken over, with the temporary files that
+/// dead processes left in the folder. Removed on drop.
 #[derive(Debug)]
-pub struct FolderLock {
+pub struct OutputLock {
     path: std::path::PathBuf,
 }
 
 pub const LOCK_FILE: &str = ".tabletop.lock";
 
-impl FolderLock {
-    pub fn acquire(dir: &Path) -> Result<FolderLock> {
+impl OutputLock {
+    /// The lock of output folder `dir` (made if missing).
+    pub fn acquire(dir: &Path) -> Result<OutputLock> {
+        Self::take(dir, dir, LOCK_FILE.into())
+    }
+
+    /// The lock of output file `path` (its folder made if missing).
+    pub fn acquire_file(path: &Path) -> Result<OutputLock> {
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        Self::take(path, dir, format!(".{name}{LOCK_FILE}"))
+    }
+
+    /// Takes `dir/name`, the lock of `target`.
+    fn take(target: &Path, dir: &Path, name: String) -> Result<OutputLock> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let path = dir.join(LOCK_FILE);
+        let path = dir.join(name);
         for _ in 0..3 {
             match std::fs::OpenOptions::new()
                 .write(true)
@@ -129,17 +167,21 @@ impl FolderLock {
             {
                 Ok(mut file) => {
                     use std::io::Write;
-                    write!(file, "{}", std::process::id())
-                        .with_context(|| format!("cannot write {}", path.display()))?;
+                    if let Err(e) = write!(file, "{}", std::process::id()) {
+                        // A full disk: leave no empty lock behind.
+                        drop(file);
+                        let _ = std::fs::remove_file(&path);
+                        return Err(e).with_context(|| format!("cannot write {}", path.display()));
+                    }
                     remove_stale_temps(dir);
-                    return Ok(FolderLock { path });
+                    return Ok(OutputLock { path });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
                     let holder = std::fs::read_to_string(&path).unwrap_or_default();
                     match holder.trim().parse::<u32>() {
                         Ok(pid) if process_alive(pid) => bail!(
                             "{} is in use by another run (process {pid}, {}): wait for it to end, or choose another --out",
-                            dir.display(),
+                            target.display(),
                             path.display()
                         ),
                         // Its process is gone, or it is still being written: a stale lock.
@@ -153,14 +195,27 @@ impl FolderLock {
                 }
             }
         }
-        bail!("{}: cannot take the lock {}", dir.display(), path.display())
+        bail!(
+            "{}: cannot take the lock {}",
+            target.display(),
+            path.display()
+        )
     }
 }
 
-impl Drop for FolderLock {
+impl Drop for OutputLock {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.path);
     }
+}
+
+/// Takes the lock of output file `path`, then refuses to replace it unless `force`: a second
+/// run on the same file is refused while the first writes it, and a finished file is not
+/// replaced by accident.
+pub fn claim_new_file(path: &Path, force: bool) -> Result<OutputLock> {
+    let lock = OutputLock::acquire_file(path)?;
+    check_new_file(path, force)?;
+    Ok(lock)
 }
 
 /// Removes the temporary files (`.tmp-PID-name`) that a killed process left in `dir`.

@@ -19,7 +19,7 @@ use tabletop_robot::WorldBuilder;
 use crate::backend::AnyEnv;
 use crate::dataset::Rows;
 use crate::model_file::{read_model, save_model};
-use crate::output::{write_atomic, write_atomic_with};
+use crate::output::{write_atomic, write_png};
 use crate::scene_file::{PAPER_SCENES, paper_scene};
 
 /// What a sweep runs: the options of `tabletop reproduce` that define it.
@@ -197,7 +197,7 @@ pub fn write_report(out: &Path, report: &PaperReport) -> Result<String> {
     for size in &report.sizes {
         for (suffix, figure) in report.figures(size) {
             let path = out.join(format!("figure_{}{suffix}.png", size.size));
-            write_atomic_with(&path, |temp| Ok(figure.save_png(temp, 1200, 600)?))?;
+            write_png(&path, &figure, (1200, 600))?;
         }
     }
     let markdown = report.to_markdown();

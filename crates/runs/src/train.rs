@@ -15,7 +15,7 @@ use tabletop_report::{Curve, Figure, Stroke};
 
 use crate::backend::AnyEnv;
 use crate::config::RunConfig;
-use crate::output::{FolderLock, prepare_dir, write_atomic, write_atomic_with};
+use crate::output::{OutputLock, prepare_dir, write_atomic, write_png};
 use crate::scene_file::LoadedScene;
 
 /// `summary.json`.
@@ -101,7 +101,7 @@ pub struct TrainingRun {
     /// Checkpoint every this many episodes (0: only when stopped and at the end).
     checkpoint_every: u32,
     /// Held while the run writes to its folder.
-    lock: Option<FolderLock>,
+    lock: Option<OutputLock>,
 }
 
 impl TrainingRun {
@@ -109,7 +109,7 @@ impl TrainingRun {
     /// `force`. Only once the backend is known to build is anything written.
     pub fn create(out: &Path, config: RunConfig, scene: LoadedScene, force: bool) -> Result<Self> {
         let mut run = Self::start(out, config, scene)?;
-        run.lock = Some(FolderLock::acquire(out)?);
+        run.lock = Some(OutputLock::acquire(out)?);
         prepare_dir(out, SUMMARY_FILE, force, &[PROGRESS_FILE, EXPERIENCE_FILE])?;
         remove_checkpoint_files(out, None)?;
         write_atomic(&out.join(CONFIG_FILE), run.config.to_toml().as_bytes())?;
@@ -119,12 +119,18 @@ impl TrainingRun {
     /// The unfinished run in `out`, from its last checkpoint; its `config.toml` gives the rest.
     pub fn resume(out: &Path) -> Result<Self> {
         if out.join(SUMMARY_FILE).exists() {
+            // A run killed between its summary and the removal of its last checkpoint left
+            // that checkpoint (and its lock): tidied here, the folder holds the run alone.
+            if let Ok(_lock) = OutputLock::acquire(out) {
+                let _ = std::fs::remove_file(out.join(PROGRESS_FILE));
+                let _ = remove_checkpoint_files(out, None);
+            }
             bail!(
                 "{} holds a finished run ({SUMMARY_FILE} exists): nothing to resume",
                 out.display()
             );
         }
-        let lock = FolderLock::acquire(out)?;
+        let lock = OutputLock::acquire(out)?;
         let config = RunConfig::read(&out.join(CONFIG_FILE))?;
         let scene = config.loaded_scene()?;
         let mut run = Self::start(out, config, scene)?;
@@ -332,9 +338,7 @@ impl TrainingRun {
             &format!("{} table, {}", self.scene.size(), spec.method.label()),
             &returns,
         );
-        write_atomic_with(&out.join("curve.png"), |temp| {
-            Ok(figure.save_png(temp, 960, 540)?)
-        })?;
+        write_png(&out.join("curve.png"), &figure, (960, 540))?;
         write_atomic(
             &out.join(SUMMARY_FILE),
             serde_json::to_string_pretty(&summary)?.as_bytes(),
