@@ -338,7 +338,7 @@ pub struct Arm {
 }
 
 /// A URDF pose (xyz, fixed-axis roll-pitch-yaw) as a rapier pose.
-fn urdf_pose(pose: &urdf_rs::Pose) -> Pose {
+pub(crate) fn urdf_pose(pose: &urdf_rs::Pose) -> Pose {
     let [x, y, z] = pose.xyz.0;
     let [roll, pitch, yaw] = pose.rpy.0;
     Pose::from_parts(

@@ -4,6 +4,7 @@
 
 mod arm;
 mod breakage;
+mod clearance;
 mod config;
 mod dirt;
 mod error;

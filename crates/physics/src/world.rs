@@ -123,11 +123,9 @@ impl World {
             Some(table_body),
         );
         names.insert(table, "table".to_string());
-        let floor_body = physics.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(
-            0.0,
-            0.0,
-            layout.top_height() - 0.75,
-        )));
+        let floor_top = layout.top_height() - 0.75;
+        let floor_body = physics
+            .insert_body(RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, floor_top)));
         let floor = physics.insert_collider(
             ColliderBuilder::cuboid(5.0, 5.0, 0.05)
                 .translation(Vector::new(0.0, 0.0, -0.05))
@@ -144,9 +142,11 @@ impl World {
         let arm_colliders = ColliderBuilder::default()
             .density(0.0)
             .friction(0.8)
+            // The arm's links never touch each other (the multibody's self-contacts are off):
+            // leaving them out by group drops their pairs before any contact is looked at.
             .collision_groups(InteractionGroups::new(
                 ARM,
-                Group::ALL,
+                OBJECTS | TABLE,
                 InteractionTestMode::And,
             ));
         let arm = Arm::insert(
@@ -213,7 +213,37 @@ impl World {
         }
         world.place_on_cell(Object::Cup, cup_cell);
         world.place_on_cell(Object::Sponge, sponge_cell);
+        world.remove_untouchable_colliders(arm_model, floor_top);
         Ok(world)
+    }
+
+    /// Leaves out the arm's colliders that can never touch anything ([`crate::clearance`]);
+    /// the suction pad's always stays.
+    fn remove_untouchable_colliders(&mut self, arm_model: &ArmModel, floor_top: Real) {
+        let arm = &self.config.arm;
+        let [x, y, z] = arm.base_position;
+        let [roll, pitch, yaw] = arm.base_rpy;
+        let base = Pose::from_parts(
+            Vector::new(x, y, z),
+            Rotation::from_euler(rapier3d::glamx::EulerRot::ZYX, yaw, pitch, roll),
+        );
+        let links = crate::clearance::untouchable_links(
+            &arm_model.robot,
+            base,
+            &self.layout,
+            &self.config,
+            floor_top,
+        );
+        let suction = self.arm.suction_collider;
+        let (physics, names) = (&mut self.physics, &mut self.names);
+        self.arm.collider_links.retain(|(collider, link)| {
+            let keep = *collider == suction || !links.contains(link);
+            if !keep {
+                physics.remove_collider(*collider);
+                names.remove(collider);
+            }
+            keep
+        });
     }
 
     fn insert_object(

@@ -248,7 +248,7 @@ fn an_arm_with_stl_obj_and_dae_meshes_loads_and_collides() {
     let model = ArmModel::from_file(&path).unwrap();
     let mut world = World::new(&PhysicsConfig::default(), 3, 1, &model, 1, 0).unwrap();
     // Every link with a collision element got its collider, meshes included (some on the body
-    // of the link they are fixed to).
+    // of the link they are fixed to), except the shoulder, which can never touch anything.
     let mut with_shapes: Vec<&str> = world
         .arm()
         .collider_links
@@ -256,7 +256,7 @@ fn an_arm_with_stl_obj_and_dae_meshes_loads_and_collides() {
         .map(|(_, link)| link.as_str())
         .collect();
     with_shapes.dedup();
-    assert_eq!(with_shapes.len(), 8, "{with_shapes:?}");
+    assert_eq!(with_shapes.len(), 7, "{with_shapes:?}");
     world.run_for(0.5).unwrap();
     assert_eq!(world.breakage(), None);
     // A missing mesh is an error naming the link and the file, not a silently absent collider.
@@ -317,4 +317,38 @@ fn a_link_on_a_fixed_joint_rides_on_its_parents_body() {
         .sum();
     assert!((moving - 17.1).abs() < 1e-3, "{moving}");
     assert!((bodies[*wrist_3].mass() - 0.3).abs() < 1e-5);
+}
+
+/// The shoulder turns on the fixed base 21 cm from the table's near edge: at no angle can its
+/// collider reach the table, an object or the floor, so it is left out; the upper arm, which the
+/// shoulder lift swings down to the table, keeps its collider, as does every other link.
+#[test]
+fn a_collider_that_can_never_touch_anything_is_left_out() {
+    let w = world(3, 1, 1, 0);
+    let owners: Vec<&str> = w
+        .arm()
+        .collider_links
+        .iter()
+        .map(|(_, link)| link.as_str())
+        .collect();
+    assert!(!owners.contains(&"shoulder_link"), "{owners:?}");
+    for link in [
+        "base_link",
+        "upper_arm_link",
+        "forearm_link",
+        "wrist_1_link",
+        "wrist_3_link",
+    ] {
+        assert!(owners.contains(&link), "{link}: {owners:?}");
+    }
+    // A table pulled up to the base: the shoulder could reach it, and keeps its collider.
+    let mut config = PhysicsConfig::default();
+    config.table.grid_center = [0.2, 0.0];
+    let near = World::new(&config, 3, 1, &ArmModel::builtin(), 1, 0).unwrap();
+    assert!(
+        near.arm()
+            .collider_links
+            .iter()
+            .any(|(_, link)| link == "shoulder_link")
+    );
 }
