@@ -135,14 +135,18 @@ impl ArmModel {
     }
 
     /// The model named by a scene's `[physics.arm]`: its `urdf`, relative to `scene_dir`, or the
-    /// built-in arm.
-    pub fn for_config(config: &ArmConfig, scene_dir: &Path) -> Result<ArmModel, PhysicsError> {
+    /// built-in arm; a tool with no offset is mounted clear of objects up to `standing` metres.
+    pub fn for_config(
+        config: &ArmConfig,
+        scene_dir: &Path,
+        standing: Real,
+    ) -> Result<ArmModel, PhysicsError> {
         let mut model = match &config.urdf {
             None => ArmModel::builtin(),
             Some(path) => ArmModel::from_file(&scene_dir.join(path))?,
         };
         if let Some(tool) = &config.tool {
-            model.mount_tool(tool)?;
+            model.mount_tool(tool, standing)?;
         }
         Ok(model)
     }
@@ -150,8 +154,12 @@ impl ArmModel {
     /// Adds a suction tool to the description: a pad link (a solid cylinder) on a fixed joint
     /// from `tool.flange`, and the tool point at its far face — so a stock URDF, which has
     /// neither, serves the primitives unmodified on disk.
-    pub fn mount_tool(&mut self, tool: &ToolConfig) -> Result<(), PhysicsError> {
+    pub fn mount_tool(&mut self, tool: &ToolConfig, standing: Real) -> Result<(), PhysicsError> {
         self.check_link("tool.flange", &tool.flange)?;
+        let offset = match tool.offset {
+            Some(offset) => offset,
+            None => self.worked_out_offset(tool, standing)?,
+        };
         if let Some(taken) = [TOOL_PAD_LINK, TOOL_POINT_LINK]
             .into_iter()
             .find(|name| self.robot.links.iter().any(|l| l.name == *name))
@@ -223,7 +231,7 @@ impl ArmModel {
             mimic: None,
             safety_controller: None,
         };
-        let [x, y, z] = tool.offset.map(f64::from);
+        let [x, y, z] = offset.map(f64::from);
         let rpy = tool.rpy.map(f64::from);
         self.robot.joints.push(fixed(
             "tabletop_suction_pad_joint",

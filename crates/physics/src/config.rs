@@ -160,8 +160,11 @@ impl ArmConfig {
 pub struct ToolConfig {
     /// The link the tool is mounted on (its flange), such as `panda_link8` or `tool0`.
     pub flange: String,
-    /// Where the pad's back face sits in the flange's frame, m (default: the flange origin).
-    pub offset: [f32; 3],
+    /// Where the pad's back face sits in the flange's frame, m (default: worked out along the
+    /// pad's axis so that, with the tool point on the table, the flange's shapes stay clear
+    /// above a standing object).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub offset: Option<[f32; 3]>,
     /// The pad's orientation in the flange's frame, roll, pitch, yaw in radians (default 0:
     /// the pad points along the flange's z, as ROS's `tool0` convention has it).
     pub rpy: [f32; 3],
@@ -177,7 +180,7 @@ impl Default for ToolConfig {
     fn default() -> Self {
         ToolConfig {
             flange: String::new(),
-            offset: [0.0; 3],
+            offset: None,
             rpy: [0.0; 3],
             pad_radius: 0.02,
             pad_length: 0.04,
@@ -373,7 +376,7 @@ impl PhysicsConfig {
                     "physics.arm.tool.flange is missing: name the URDF link the tool is mounted on (its flange)".into(),
                 );
             }
-            for (i, v) in tool.offset.iter().enumerate() {
+            for (i, v) in tool.offset.iter().flatten().enumerate() {
                 if !(v.is_finite() && v.abs() <= 0.5) {
                     return Err(format!(
                         "physics.arm.tool.offset[{i}] = {v}: expected metres in [-0.5, 0.5]"

@@ -10,6 +10,7 @@ mod dirt;
 mod error;
 mod fold;
 mod layout;
+mod tool;
 mod world;
 
 pub use arm::{Arm, ArmJoint, ArmModel, BUILTIN_URDF};

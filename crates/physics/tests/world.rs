@@ -352,3 +352,35 @@ fn a_collider_that_can_never_touch_anything_is_left_out() {
             .any(|(_, link)| link == "shoulder_link")
     );
 }
+
+/// A tool mounted with no offset sits out along its axis by what the flange's own shapes reach
+/// (the Panda's hand and fingers, about 11 cm), plus a standing cup's 8 cm and 2 cm of
+/// clearance, less the pad's 4 cm: the hand stays above a cup on the next cell while the pad
+/// touches the table. An offset given is kept as it is.
+#[test]
+fn a_tool_with_no_offset_is_mounted_clear_of_standing_objects() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../urdf/franka_panda/panda.urdf");
+    let pad_offset = |offset: Option<[f32; 3]>| {
+        let mut model = ArmModel::from_file(&path).unwrap();
+        let tool = ToolConfig {
+            flange: "panda_hand".into(),
+            offset,
+            ..ToolConfig::default()
+        };
+        model.mount_tool(&tool, 0.08).unwrap();
+        let joint = model
+            .robot
+            .joints
+            .iter()
+            .find(|j| j.child.link == TOOL_PAD_LINK)
+            .unwrap();
+        joint.origin.xyz.0
+    };
+    let [x, y, z] = pad_offset(None);
+    assert!(
+        x.abs() < 1e-9 && y.abs() < 1e-9,
+        "along the pad's axis only: {x} {y}"
+    );
+    assert!((0.13..0.19).contains(&z), "{z}");
+    assert_eq!(pad_offset(Some([0.0, 0.0, 0.1])), [0.0, 0.0, 0.1f32 as f64]);
+}

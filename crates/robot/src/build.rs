@@ -164,21 +164,23 @@ impl WorldBuilder {
         // A mounted tool's links stand in for the tool and suction links from here on.
         let mut physics = physics.with_tool_links();
         physics.arm.fill_shipped();
-        let model = ArmModel::for_config(&physics.arm, scene_dir).map_err(|e| {
-            match (&physics.arm.urdf, e) {
-                (
-                    Some(path),
-                    PhysicsError::Urdf {
-                        source_name,
-                        message,
-                    },
-                ) => BuildError::State(format!(
-                    "physics.arm.urdf = {:?}: URDF {source_name}: {message}",
-                    path.display().to_string()
-                )),
-                (_, e) => BuildError::Physics(e),
-            }
-        })?;
+        let standing = physics.cup.height.max(physics.sponge.size[2]);
+        let model =
+            ArmModel::for_config(&physics.arm, scene_dir, standing).map_err(|e| {
+                match (&physics.arm.urdf, e) {
+                    (
+                        Some(path),
+                        PhysicsError::Urdf {
+                            source_name,
+                            message,
+                        },
+                    ) => BuildError::State(format!(
+                        "physics.arm.urdf = {:?}: URDF {source_name}: {message}",
+                        path.display().to_string()
+                    )),
+                    (_, e) => BuildError::Physics(e),
+                }
+            })?;
         if physics.arm.ready_pose.is_empty() || physics.arm.posture.is_empty() {
             let (ready, posture) = crate::ready::work_out(&model, &physics, robot, grid)?;
             if physics.arm.ready_pose.is_empty() {

@@ -13,7 +13,7 @@ fn panda(grid: Grid) -> WorldBuilder {
     physics.arm.posture.clear();
     physics.arm.tool = Some(ToolConfig {
         flange: "panda_hand".into(),
-        offset: [0.0, 0.0, 0.16],
+        offset: Some([0.0, 0.0, 0.16]),
         ..ToolConfig::default()
     });
     WorldBuilder::new(Path::new("../.."), &physics, &RobotConfig::default(), grid).unwrap()
