@@ -54,8 +54,8 @@ fn a_replacement_that_fails_part_way_leaves_no_completion_mark() {
 /// A second run on an output a live run holds is refused with a message naming the first, and
 /// writes nothing; the lock of a run that was killed (its process gone) does not stay in the
 /// way, and is gone when the run ends. For every writer of results: `train` and `reproduce`
-/// (`.tabletop.lock` in their folder), `affordances train` and `record` (`.NAME.tabletop.lock`
-/// beside their file).
+/// (`.tabletop.lock` in their folder), `affordances train`, `record` and `dataset`
+/// (`.NAME.tabletop.lock` beside their file).
 #[test]
 fn a_second_run_on_a_held_output_is_refused_and_a_killed_runs_lock_is_not() {
     let dir = temp();
@@ -83,6 +83,20 @@ fn a_second_run_on_a_held_output_is_refused_and_a_killed_runs_lock_is_not() {
             inputs.record(&out("recordings/demo.rrd"), 0),
             at("recordings/.demo.rrd.tabletop.lock"),
             at("recordings/demo.rrd"),
+        ),
+        (
+            strings(&[
+                "dataset",
+                "--scene",
+                "scenes/3x1.toml",
+                "--episodes",
+                "5",
+                "--force",
+                "--out",
+                &out("data/steps.csv"),
+            ]),
+            at("data/.steps.csv.tabletop.lock"),
+            at("data/steps.csv"),
         ),
     ];
     // A holder that is gone: a child that has exited.
@@ -973,4 +987,36 @@ fn is_root() -> bool {
                 .and_then(|ids| ids.split_whitespace().nth(1).map(|e| e == "0"))
         })
         .unwrap_or(false)
+}
+
+/// `train --rerun FILE` writes its curves beside FILE under a temporary name and moves them into
+/// place at the end: a run killed before that left the temporary file, which the next run with
+/// the same FILE removes (a dead process's only; another file's stays).
+#[test]
+fn a_killed_runs_temporary_curves_are_removed_by_the_next_run() {
+    let dir = temp();
+    let dead = std::process::Command::new("true").spawn().unwrap();
+    let pid = dead.id();
+    let mut dead = dead;
+    dead.wait().unwrap();
+    let stale = dir.path().join(format!(".tmp-{pid}-curves.rrd"));
+    let other = dir.path().join(format!(".tmp-{pid}-other.rrd"));
+    std::fs::write(&stale, b"torn").unwrap();
+    std::fs::write(&other, b"not ours").unwrap();
+    let curves = path(dir.path(), "curves.rrd");
+    let out = path(dir.path(), "run");
+    ok(&[
+        "train",
+        "--scene",
+        "scenes/3x1.toml",
+        "--episodes",
+        "5",
+        "--rerun",
+        &curves,
+        "--out",
+        &out,
+    ]);
+    assert!(!stale.exists(), "the stale curves are left");
+    assert!(other.exists(), "another file's temporary was removed");
+    assert!(dir.path().join("curves.rrd").exists());
 }

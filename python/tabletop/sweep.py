@@ -110,7 +110,11 @@ def sweep(
                 ignore_reinit_error=True,
             )
             count = tasks or max(1, 4 * int(ray.cluster_resources().get("CPU", 1)))
-            remote = ray.remote(max_retries=5, num_cpus=task_threads or 1)(run_runs_on_node)
+            # SPREAD: every node gets tasks from the start, rather than the driver's own node
+            # taking short tasks as fast as they come (Ray's default prefers it).
+            remote = ray.remote(max_retries=5, num_cpus=task_threads or 1, scheduling_strategy="SPREAD")(
+                run_runs_on_node
+            )
             shipped = ray.put(models)
             pending = [remote.remote(options, shipped, runs, task_threads) for runs in plan(core, todo, count)]
             while pending:

@@ -1,10 +1,12 @@
 """The physics backend from Python: the GIL released while the arm moves, rerun recordings."""
 
+import os
 import threading
 import time
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 import tabletop
 
@@ -56,3 +58,16 @@ def test_render_mode_rerun_saves_a_recording(tmp_path):
         env.step(action)
     env.close()
     assert path.exists() and path.stat().st_size > 1000
+    env.close()  # closing again does nothing
+
+
+def test_a_recording_that_cannot_be_written_fails_on_close():
+    # /dev/full takes the file open and fails every write with "No space left on device".
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full here")
+    env = gym.make("tabletop/Physics-3x1-v0", render_mode="rerun", rerun="/dev/full")
+    env.reset(seed=0)
+    for action in (0, 4, 1):
+        env.step(action)
+    with pytest.raises(OSError, match="No space left on device"):
+        env.close()

@@ -10,7 +10,7 @@ use tabletop_runs::dataset::Rows;
 
 use crate::backend::AnyEnv;
 use crate::config::LearnArgs;
-use crate::output::{check_new_file, write_atomic};
+use crate::output::{claim_new_file, write_atomic};
 use crate::progress::{EpisodeBar, bar};
 
 #[derive(Args)]
@@ -28,7 +28,8 @@ pub struct DatasetArgs {
 pub fn run(args: DatasetArgs) -> Result<()> {
     let (loaded, spec) = args.learn.resolve(0)?;
     let mut env = AnyEnv::new(&args.learn.backend, &loaded, spec.max_steps)?;
-    check_new_file(&args.out, args.force)?;
+    // Held until the file is in place: a second `dataset` on the same file is refused.
+    let _lock = claim_new_file(&args.out, args.force)?;
     let progress = bar(spec.episodes as u64, "episodes");
     let mut bar_of_rows = EpisodeBar(progress.clone());
     let mut rows = Rows::new(

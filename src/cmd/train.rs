@@ -70,6 +70,8 @@ struct Curves {
 
 impl Curves {
     fn create(path: &Path, epsilon: f64) -> Result<Curves> {
+        // A run killed before its curves were moved into place left their temporary file.
+        crate::output::remove_stale_temps_of(path);
         let file = crate::output::TempFile::new(path);
         let recorder = tabletop_record::Recorder::save_curves(file.temp())
             .map_err(|e| anyhow!("--rerun {}: {e}", path.display()))?;

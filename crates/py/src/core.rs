@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use numpy::PyArray1;
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
 use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyInt, PyString};
@@ -540,10 +540,17 @@ impl Core {
         Ok(PyArray1::from_vec(py, out))
     }
 
-    /// Writes out what a recording holds.
-    fn close(&mut self) {
-        if let Some(recording) = self.recording.as_mut() {
-            recording.get_mut().recorder.flush();
+    /// Ends a recording: writes out what it holds and, saved to a file, the file's end. A write
+    /// that failed on the way (a full disk) is an `OSError` here rather than a torn file passed
+    /// off as whole; closing again does nothing.
+    fn close(&mut self) -> PyResult<()> {
+        match self.recording.take() {
+            Some(recording) => recording
+                .into_inner()
+                .recorder
+                .finish()
+                .map_err(|e| PyOSError::new_err(e.to_string())),
+            None => Ok(()),
         }
     }
 }

@@ -15,4 +15,8 @@ impl<T> Exclusive<T> {
     pub fn get_mut(&mut self) -> &mut T {
         &mut self.0
     }
+
+    pub fn into_inner(self) -> T {
+        self.0
+    }
 }

@@ -173,7 +173,7 @@ impl OutputLock {
                         let _ = std::fs::remove_file(&path);
                         return Err(e).with_context(|| format!("cannot write {}", path.display()));
                     }
-                    remove_stale_temps(dir);
+                    remove_stale_temps(dir, None);
                     return Ok(OutputLock { path });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
@@ -218,8 +218,22 @@ pub fn claim_new_file(path: &Path, force: bool) -> Result<OutputLock> {
     Ok(lock)
 }
 
-/// Removes the temporary files (`.tmp-PID-name`) that a killed process left in `dir`.
-fn remove_stale_temps(dir: &Path) {
+/// Removes the temporary files that a killed process left for `path` (`.tmp-PID-name` beside
+/// it): a file written outside any locked folder, such as `train --rerun`'s.
+pub fn remove_stale_temps_of(path: &Path) {
+    if let (Some(dir), Some(name)) = (path.parent(), path.file_name()) {
+        let dir = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        };
+        remove_stale_temps(dir, Some(&name.to_string_lossy()));
+    }
+}
+
+/// Removes the temporary files (`.tmp-PID-name`, for the file `only` when given) that a killed
+/// process left in `dir`.
+fn remove_stale_temps(dir: &Path, only: Option<&str>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
@@ -228,6 +242,7 @@ fn remove_stale_temps(dir: &Path) {
         let pid = name
             .strip_prefix(".tmp-")
             .and_then(|rest| rest.split_once('-'))
+            .filter(|(_, of)| only.is_none_or(|only| *of == only))
             .and_then(|(pid, _)| pid.parse::<u32>().ok());
         if pid.is_some_and(|pid| !process_alive(pid)) {
             let _ = std::fs::remove_file(entry.path());
