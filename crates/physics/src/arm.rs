@@ -9,7 +9,7 @@ use rapier3d::prelude::*;
 use rapier3d_urdf::urdf_rs::{self, JointType, Robot};
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
-use crate::config::{ArmConfig, TOOL_PAD_LINK, TOOL_POINT_LINK, ToolConfig};
+use crate::config::ArmConfig;
 use crate::error::PhysicsError;
 
 /// The shipped arm, built in so that scenes need not name a file.
@@ -151,107 +151,7 @@ impl ArmModel {
         Ok(model)
     }
 
-    /// Adds a suction tool to the description: a pad link (a solid cylinder) on a fixed joint
-    /// from `tool.flange`, and the tool point at its far face — so a stock URDF, which has
-    /// neither, serves the primitives unmodified on disk.
-    pub fn mount_tool(&mut self, tool: &ToolConfig, standing: Real) -> Result<(), PhysicsError> {
-        self.check_link("tool.flange", &tool.flange)?;
-        let offset = match tool.offset {
-            Some(offset) => offset,
-            None => self.worked_out_offset(tool, standing)?,
-        };
-        if let Some(taken) = [TOOL_PAD_LINK, TOOL_POINT_LINK]
-            .into_iter()
-            .find(|name| self.robot.links.iter().any(|l| l.name == *name))
-        {
-            return Err(PhysicsError::Urdf {
-                source_name: self.source_name.clone(),
-                message: format!(
-                    "it already has a link `{taken}`: physics.arm.tool mounts one of that name"
-                ),
-            });
-        }
-        let (r, len, m) = (
-            tool.pad_radius as f64,
-            tool.pad_length as f64,
-            tool.pad_mass as f64,
-        );
-        let along = |z: f64| urdf_rs::Pose {
-            xyz: urdf_rs::Vec3([0.0, 0.0, z]),
-            rpy: urdf_rs::Vec3([0.0; 3]),
-        };
-        let cylinder = urdf_rs::Geometry::Cylinder {
-            radius: r,
-            length: len,
-        };
-        let side = m * (3.0 * r * r + len * len) / 12.0;
-        self.robot.links.push(urdf_rs::Link {
-            name: TOOL_PAD_LINK.into(),
-            inertial: urdf_rs::Inertial {
-                origin: along(len / 2.0),
-                mass: urdf_rs::Mass { value: m },
-                inertia: urdf_rs::Inertia {
-                    ixx: side,
-                    iyy: side,
-                    izz: m * r * r / 2.0,
-                    ..Default::default()
-                },
-            },
-            visual: vec![urdf_rs::Visual {
-                origin: along(len / 2.0),
-                geometry: cylinder.clone(),
-                ..Default::default()
-            }],
-            collision: vec![urdf_rs::Collision {
-                origin: along(len / 2.0),
-                geometry: cylinder,
-                ..Default::default()
-            }],
-        });
-        self.robot.links.push(urdf_rs::Link {
-            name: TOOL_POINT_LINK.into(),
-            inertial: Default::default(),
-            visual: Vec::new(),
-            collision: Vec::new(),
-        });
-        let fixed = |name: &str, parent: &str, child: &str, origin: urdf_rs::Pose| urdf_rs::Joint {
-            name: name.into(),
-            joint_type: JointType::Fixed,
-            origin,
-            parent: urdf_rs::LinkName {
-                link: parent.into(),
-            },
-            child: urdf_rs::LinkName { link: child.into() },
-            axis: urdf_rs::Axis {
-                xyz: urdf_rs::Vec3([0.0, 0.0, 1.0]),
-            },
-            limit: Default::default(),
-            calibration: None,
-            dynamics: None,
-            mimic: None,
-            safety_controller: None,
-        };
-        let [x, y, z] = offset.map(f64::from);
-        let rpy = tool.rpy.map(f64::from);
-        self.robot.joints.push(fixed(
-            "tabletop_suction_pad_joint",
-            &tool.flange,
-            TOOL_PAD_LINK,
-            urdf_rs::Pose {
-                xyz: urdf_rs::Vec3([x, y, z]),
-                rpy: urdf_rs::Vec3(rpy),
-            },
-        ));
-        self.robot.joints.push(fixed(
-            "tabletop_tool_point_joint",
-            TOOL_PAD_LINK,
-            TOOL_POINT_LINK,
-            along(len),
-        ));
-        Ok(())
-    }
-
-    fn check_link(&self, field: &'static str, link: &str) -> Result<(), PhysicsError> {
+    pub(crate) fn check_link(&self, field: &'static str, link: &str) -> Result<(), PhysicsError> {
         if self.robot.links.iter().any(|l| l.name == link) {
             return Ok(());
         }
