@@ -123,6 +123,19 @@ impl ArmModel {
                 }
             }
         }
+        // The motors clamp their targets into the limits: an empty or NaN range would panic.
+        if let Some(joint) = robot.joints.iter().find(|j| {
+            matches!(j.joint_type, JointType::Revolute | JointType::Prismatic)
+                && !(j.limit.lower <= j.limit.upper)
+        }) {
+            return Err(PhysicsError::Urdf {
+                source_name: source_name.to_string(),
+                message: format!(
+                    "joint `{}` has the limits [{}, {}]: its lower limit must be a number no greater than its upper",
+                    joint.name, joint.limit.lower, joint.limit.upper
+                ),
+            });
+        }
         check_tree(&robot).map_err(|message| PhysicsError::Urdf {
             source_name: source_name.to_string(),
             message,

@@ -143,6 +143,19 @@ fn bad_arms_are_refused_with_the_file_and_the_field() {
     );
     let err = ArmModel::from_str("<robot name='x'><link", "bad.urdf", Path::new(".")).unwrap_err();
     assert!(err.to_string().contains("bad.urdf"), "{err}");
+    // An empty range of a joint's limits (found by the fuzzer: the motor's clamp panicked).
+    let inverted = tabletop_physics::BUILTIN_URDF.replacen(
+        r#"lower="-2.8000" upper="2.8000""#,
+        r#"lower="52.8" upper="2.8""#,
+        1,
+    );
+    let err = ArmModel::from_str(&inverted, "inverted.urdf", Path::new("."))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("inverted.urdf") && err.contains("elbow_joint") && err.contains("[52.8, 2.8]"),
+        "{err}"
+    );
     let mut config = PhysicsConfig::default();
     config.arm.tool_link = "gripper".into();
     let err = World::new(&config, 3, 1, &ArmModel::builtin(), 1, 0)
