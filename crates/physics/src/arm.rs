@@ -126,7 +126,10 @@ impl ArmModel {
         // The motors clamp their targets into the limits: an empty or NaN range would panic.
         if let Some(joint) = robot.joints.iter().find(|j| {
             matches!(j.joint_type, JointType::Revolute | JointType::Prismatic)
-                && !(j.limit.lower <= j.limit.upper)
+                && j.limit
+                    .lower
+                    .partial_cmp(&j.limit.upper)
+                    .is_none_or(|o| o.is_gt())
         }) {
             return Err(PhysicsError::Urdf {
                 source_name: source_name.to_string(),
