@@ -261,6 +261,16 @@ pub struct Arm {
     targets: Vec<Real>,
 }
 
+/// Where `config` stands the arm's root link in the world.
+pub(crate) fn base_pose(config: &ArmConfig) -> Pose {
+    let [x, y, z] = config.base_position;
+    let [roll, pitch, yaw] = config.base_rpy;
+    Pose::from_parts(
+        Vector::new(x, y, z),
+        Rotation::from_euler(glam_euler(), yaw, pitch, roll),
+    )
+}
+
 /// A URDF pose (xyz, fixed-axis roll-pitch-yaw) as a rapier pose.
 pub(crate) fn urdf_pose(pose: &urdf_rs::Pose) -> Pose {
     let [x, y, z] = pose.xyz.0;
@@ -288,12 +298,7 @@ impl Arm {
     ) -> Result<Arm, PhysicsError> {
         model.check_link("tool_link", &config.tool_link)?;
         model.check_link("suction_link", &config.suction_link)?;
-        let [x, y, z] = config.base_position;
-        let [roll, pitch, yaw] = config.base_rpy;
-        let base = Pose::from_parts(
-            Vector::new(x, y, z),
-            Rotation::from_euler(glam_euler(), yaw, pitch, roll),
-        );
+        let base = base_pose(config);
         let options = UrdfLoaderOptions {
             make_roots_fixed: true,
             // Meshes collide as their convex hulls: robust and cheap.

@@ -220,16 +220,9 @@ impl World {
     /// Leaves out the arm's colliders that can never touch anything ([`crate::clearance`]);
     /// the suction pad's always stays.
     fn remove_untouchable_colliders(&mut self, arm_model: &ArmModel, floor_top: Real) {
-        let arm = &self.config.arm;
-        let [x, y, z] = arm.base_position;
-        let [roll, pitch, yaw] = arm.base_rpy;
-        let base = Pose::from_parts(
-            Vector::new(x, y, z),
-            Rotation::from_euler(rapier3d::glamx::EulerRot::ZYX, yaw, pitch, roll),
-        );
         let links = crate::clearance::untouchable_links(
             &arm_model.robot,
-            base,
+            crate::arm::base_pose(&self.config.arm),
             &self.layout,
             &self.config,
             floor_top,
