@@ -50,6 +50,8 @@ enum Command {
     Check(cmd::check::CheckArgs),
     /// Play a policy greedily in physics and record it for rerun's viewer.
     Record(cmd::record::RecordArgs),
+    /// Write camera frames (RGB, depth, segmentation) of a scene or a policy's episode as PNG.
+    Render(cmd::render::RenderArgs),
     /// Learned contextual affordances: train a model on a dataset, or evaluate one.
     Affordances(cmd::affordances::AffordancesArgs),
 }
@@ -76,6 +78,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => cmd::bench::run(args),
         Command::Check(args) => cmd::check::run(args),
         Command::Record(args) => cmd::record::run(args),
+        Command::Render(args) => cmd::render::run(args),
         Command::Affordances(args) => cmd::affordances::run(args),
     };
     match result {

@@ -4,7 +4,10 @@ Scenarios* (Ye et al., 2024) as Gymnasium environments over the project's Rust c
 - ``gymnasium.make("tabletop/Grid-3x1-v0")``: the paper's grid rules, one id per shipped scene;
   ``tabletop/Physics-3x1-v0``: the same task carried out by a simulated arm (rapier).
 - ``tabletop.GridVectorEnv``: many grid environments stepped in one call in Rust
-  (``gymnasium.make_vec(id, num_envs, vectorization_mode="vector_entry_point")``).
+  (``gymnasium.make_vec(id, num_envs, vectorization_mode="vector_entry_point")``);
+  ``tabletop.PhysicsVectorEnv``: many physics environments stepped in parallel.
+- ``PhysicsEnv(observation="cameras")``: RGB, depth and segmentation from the arm's cameras;
+  ``render_mode="rgb_array"`` on both envs, for ``gymnasium.wrappers.RecordVideo``.
 - ``env.action_masks()`` and ``info["action_mask"]``: the afforded actions.
 - ``tabletop.train(...)``: the project's SARSA learner, as ``tabletop train`` runs it.
 """
@@ -13,7 +16,7 @@ from tabletop._core import ACTION_NAMES, VERSION as __version__
 from tabletop.envs import GridEnv, PhysicsEnv
 from tabletop.registration import ids, register_envs
 from tabletop.training import TrainResult, train
-from tabletop.vector import GridVectorEnv
+from tabletop.vector import GridVectorEnv, PhysicsVectorEnv
 
 register_envs()
 
@@ -22,6 +25,7 @@ __all__ = [
     "GridEnv",
     "GridVectorEnv",
     "PhysicsEnv",
+    "PhysicsVectorEnv",
     "TrainResult",
     "ids",
     "train",

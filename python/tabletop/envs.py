@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -16,13 +16,36 @@ ACTIONS = tuple(_core.ACTION_NAMES)
 _SEED_BOUND = 2**63
 
 
-def single_spaces(table: tuple, observation: str) -> tuple[spaces.Space, spaces.Space]:
+def single_spaces(
+    table: tuple, observation: str, cameras: tuple = ((), ())
+) -> tuple[spaces.Space, spaces.Space]:
     """The action and observation spaces of one env on a table ``(width, height, states,
-    actions, features)``: the paper's state code, or the decoded state as flags."""
+    actions, features)``: the paper's state code, the decoded state as flags, or (``cameras``,
+    given the core's ``camera_specs()``) a ``Dict`` of both beside each camera's images."""
     _, _, states, actions, features = table
     if observation == "features":
         return spaces.Discrete(actions), spaces.MultiBinary(features)
+    if observation == "cameras":
+        return spaces.Discrete(actions), camera_space(states, features, *cameras)
     return spaces.Discrete(actions), spaces.Discrete(states)
+
+
+def camera_space(states: int, features: int, specs: list, images: list) -> spaces.Dict:
+    """``state`` (the code), ``features`` (the flags), and per camera ``NAME_rgb`` (uint8
+    H×W×3), ``NAME_depth`` (float32 H×W, metres along the optical axis, 0 where nothing is
+    within ``far``) and ``NAME_segmentation`` (uint16 H×W ids, 0 the background)."""
+    d: dict[str, spaces.Space] = {
+        "state": spaces.Discrete(states),
+        "features": spaces.MultiBinary(features),
+    }
+    for name, width, height, far, segments in specs:
+        if "rgb" in images:
+            d[f"{name}_rgb"] = spaces.Box(0, 255, (height, width, 3), np.uint8)
+        if "depth" in images:
+            d[f"{name}_depth"] = spaces.Box(0.0, far, (height, width), np.float32)
+        if "segmentation" in images:
+            d[f"{name}_segmentation"] = spaces.Box(0, len(segments) - 1, (height, width), np.uint16)
+    return spaces.Dict(d)
 
 
 class _TabletopEnv(gym.Env):
@@ -39,6 +62,10 @@ class _TabletopEnv(gym.Env):
         accuracy: float = 0.9,
         oracle_noise: str = "fixed",
         observation: str = "discrete",
+        cameras: Optional[Sequence[str]] = None,
+        images: Sequence[str] = ("rgb", "depth"),
+        render_camera: Optional[str] = None,
+        camera_threads: int = 1,
         render_mode: Optional[str] = None,
         rerun: Optional[str] = None,
     ):
@@ -54,6 +81,8 @@ class _TabletopEnv(gym.Env):
         elif rerun is not None:
             raise ValueError("rerun= names where a recording goes: it needs render_mode='rerun'")
         self.render_mode = render_mode
+        if isinstance(cameras, str) or isinstance(images, str):
+            raise TypeError("cameras and images take a list of names, such as ['front']")
         self._core = _core.Core(
             str(scene),
             self._backend,
@@ -63,11 +92,18 @@ class _TabletopEnv(gym.Env):
             oracle_noise,
             observation,
             rerun,
+            None if cameras is None else [str(c) for c in cameras],
+            [str(i) for i in images],
+            render_camera,
+            render_mode == "rgb_array",
+            camera_threads,
         )
         self.scene = self._core.source
         self.max_episode_steps = max_episode_steps
         self.width, self.height = self._core.table[:2]
-        self.action_space, self.observation_space = single_spaces(self._core.table, observation)
+        self.action_space, self.observation_space = single_spaces(
+            self._core.table, observation, self._core.camera_specs()
+        )
         self._step = self._core.step
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
@@ -91,8 +127,12 @@ class _TabletopEnv(gym.Env):
         return self._core.state()
 
     def render(self):
+        """``ansi``: the grid as text; ``rgb_array``: the render camera's picture (uint8
+        H×W×3) of the current state."""
         if self.render_mode == "ansi":
             return _picture(self._core.state(), self.width, self.height)
+        if self.render_mode == "rgb_array":
+            return self._core.render_rgb()
         return None
 
     def close(self):
@@ -108,9 +148,12 @@ class GridEnv(_TabletopEnv):
     true safe set), ``"none"``, ``"oracle"`` (the rules with ``accuracy`` and ``oracle_noise``
     ``"fixed"`` or ``"per-query"``) or ``"model:FILE"``. ``observation``: ``"discrete"`` (the
     paper's state code) or ``"features"`` (dirty flags and one-hot cells, a ``MultiBinary``).
+    ``render_mode="rgb_array"``: the physics scene drawn at the grid state (the arm at hover
+    height over its cell) by ``render_camera`` (the scene's first camera by default), so that
+    ``gymnasium.wrappers.RecordVideo`` films it.
     """
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 4}
+    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
     _backend = "grid"
 
 
@@ -118,9 +161,15 @@ class PhysicsEnv(_TabletopEnv):
     """The same task carried out by a simulated arm: each action is a motion primitive in a
     rapier world, read back as a grid state. The GIL is released while the arm moves.
     ``render_mode="rerun"`` records the arm (``rerun=`` a ``.rrd`` path, or a viewer's URL;
-    by default the local viewer)."""
+    by default the local viewer); ``render_mode="rgb_array"`` renders ``render_camera``.
 
-    metadata = {"render_modes": ["ansi", "rerun"], "render_fps": 30}
+    ``observation="cameras"``: a ``Dict`` of the state code (``state``), its flags
+    (``features``) and, for each of ``cameras`` (the scene's ``[[physics.camera]]``, or
+    ``front`` and ``wrist``; all by default), the ``images`` asked for (``rgb``, ``depth``,
+    ``segmentation``) as ``NAME_rgb``, ``NAME_depth``, ``NAME_segmentation``, rendered after
+    every step on ``camera_threads`` threads with the GIL released."""
+
+    metadata = {"render_modes": ["ansi", "rgb_array", "rerun"], "render_fps": 4}
     _backend = "physics"
 
 

@@ -26,7 +26,7 @@ def register_envs() -> None:
             gym.register(
                 id=env_id,
                 entry_point=f"tabletop.envs:{entry}",
-                vector_entry_point="tabletop.vector:GridVectorEnv" if kind == "Grid" else None,
+                vector_entry_point=f"tabletop.vector:{kind}VectorEnv",
                 kwargs={"scene": size, "max_episode_steps": MAX_EPISODE_STEPS},
                 max_episode_steps=MAX_EPISODE_STEPS,
             )

@@ -16,8 +16,9 @@ pub struct BenchArgs {
     /// What to measure: `sarsa` (environment steps per second of grid training), `physics`
     /// (physics steps per second, at rest and with the arm moving) or `primitives` (grid
     /// actions carried out in physics per second) or `affordances` (a learned model's cost
-    /// inside SARSA, beside the oracle's; needs --model).
-    #[arg(default_value = "sarsa", value_parser = ["sarsa", "physics", "primitives", "affordances"])]
+    /// inside SARSA, beside the oracle's; needs --model) or `camera` (frames per second of each
+    /// image kind at 84², 128² and 256², shipped arm and Panda, one thread and all).
+    #[arg(default_value = "sarsa", value_parser = ["sarsa", "physics", "primitives", "affordances", "camera"])]
     what: String,
     /// Model file of the affordances benchmark.
     #[arg(long)]
@@ -148,6 +149,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
         "physics" => return physics(&args),
         "primitives" => return primitives(&args),
         "affordances" => return affordances(&args),
+        "camera" => {
+            return crate::cmd::bench_camera::run(args.scene.as_deref(), args.seconds, args.json);
+        }
         _ => {}
     }
     let cases = sarsa_methods()

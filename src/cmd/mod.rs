@@ -1,9 +1,11 @@
 pub mod affordances;
 pub mod bench;
+pub mod bench_camera;
 pub mod check;
 pub mod dataset;
 pub mod eval;
 pub mod record;
+pub mod render;
 pub mod reproduce;
 pub mod states;
 pub mod train;

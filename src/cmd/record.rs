@@ -2,16 +2,14 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Result, anyhow, bail};
 use clap::Args;
-use rand::SeedableRng;
-use rand_pcg::Pcg64Mcg;
-use tabletop_grid::{Affordances, Env};
-use tabletop_learn::{Checkpoint, EpsilonGreedy, Method};
+use tabletop_camera::{Images, Renderer};
+use tabletop_grid::Env;
 use tabletop_record::{GridStepLog, Recorder};
 use tabletop_robot::PhysicsEnv;
+use tabletop_runs::GreedyPolicy;
 
-use crate::config::RunConfig;
 use crate::output::TempFile;
 use crate::scene_file;
 
@@ -49,6 +47,10 @@ pub struct RecordArgs {
     /// Replace --out if it exists.
     #[arg(long)]
     force: bool,
+    /// Log the scene's cameras too: each one's pose at every frame (its frustum in the 3D
+    /// view) and its RGB, depth and segmentation images at every grid step.
+    #[arg(long)]
+    cameras: bool,
 }
 
 pub fn run(args: RecordArgs) -> Result<()> {
@@ -59,28 +61,7 @@ pub fn run(args: RecordArgs) -> Result<()> {
         );
     }
     let loaded = scene_file::load(&args.scene)?;
-    let policy = args.policy.display().to_string();
-    let bytes =
-        std::fs::read(&args.policy).with_context(|| format!("policy {policy}: cannot read it"))?;
-    let checkpoint = Checkpoint::from_bytes(&bytes).map_err(|e| anyhow!("policy {policy}: {e}"))?;
-    let grid = loaded.scene.grid;
-    if checkpoint.grid != grid {
-        bail!(
-            "policy {policy} is for a {}x{} table, but scene {} is {}: pass a scene of the same size",
-            checkpoint.grid.width(),
-            checkpoint.grid.height(),
-            loaded.source,
-            loaded.size()
-        );
-    }
-    let config_path = args.policy.with_file_name("config.toml");
-    let config = config_path
-        .exists()
-        .then(|| RunConfig::read(&config_path))
-        .transpose()?;
-    let method = config
-        .as_ref()
-        .map_or_else(Method::classic, |c| c.method.clone());
+    let mut policy = GreedyPolicy::load(&args.policy, &loaded, args.seed)?;
     let builder = loaded.physics()?;
     let mut env = PhysicsEnv::new(builder.clone(), loaded.scene, args.max_steps)
         .map_err(|e| anyhow!("scene {}: {e}", loaded.source))?;
@@ -99,13 +80,21 @@ pub fn run(args: RecordArgs) -> Result<()> {
         }
         _ => Recorder::spawn(args.rate),
     }?;
+    let recorder = if args.cameras {
+        // Any world of the scene serves to set the cameras up: they render every episode's.
+        let (world, _) = builder
+            .build(&loaded.scene.initial_state(args.seed))
+            .map_err(|e| anyhow!("scene {}: {e}", loaded.source))?;
+        let renderer = Renderer::new(&world, &builder.model)
+            .map_err(|e| anyhow!("scene {}: {e}", loaded.source))?;
+        recorder.with_cameras(renderer, Images::ALL)?
+    } else {
+        recorder
+    };
     let hooks = recorder.clone();
     env.set_hooks(Some(Box::new(move || hooks.frame_hook())));
 
-    let run_seed = config.as_ref().map_or(0, |c| c.seed);
-    let mut affordances = method.affordances.build_for_run(grid, run_seed);
-    let policy_choice = EpsilonGreedy::new(0.0, method.mode, grid.all_actions());
-    let mut rng = Pcg64Mcg::seed_from_u64(args.seed);
+    let grid = loaded.scene.grid;
     let mut global_step = 0u64;
     let mut outcomes = Vec::new();
     for episode in 0..args.episodes {
@@ -117,11 +106,8 @@ pub fn run(args: RecordArgs) -> Result<()> {
         recorder.start_episode(episode, world)?;
         let mut ret = 0.0;
         for step in 0.. {
-            let row = checkpoint.q.row(s).to_vec();
-            let afforded = affordances.afforded(s);
-            let action = policy_choice
-                .select(&row, s, &mut affordances, &mut rng)
-                .action;
+            let decision = policy.decide(s);
+            let action = decision.action;
             global_step += 1;
             recorder.begin_step(global_step);
             let result = env.step(action);
@@ -141,12 +127,12 @@ pub fn run(args: RecordArgs) -> Result<()> {
                     q_values: grid
                         .actions()
                         .iter()
-                        .map(|a| (a.name(), row[a.index()]))
+                        .map(|a| (a.name(), decision.q[a.index()]))
                         .collect(),
                     afforded: grid
                         .actions()
                         .iter()
-                        .map(|&a| (a.name(), afforded.contains(a)))
+                        .map(|&a| (a.name(), decision.afforded.contains(a)))
                         .collect(),
                     outcome,
                 },
@@ -177,10 +163,11 @@ pub fn run(args: RecordArgs) -> Result<()> {
         _ => "a spawned viewer".into(),
     };
     outln!(
-        "recorded {} episodes ({} frames, {} grid steps) of {policy} on {} to {target}: {}",
+        "recorded {} episodes ({} frames, {} grid steps) of {} on {} to {target}: {}",
         args.episodes,
         recorder.frames(),
         global_step,
+        policy.source,
         loaded.source,
         outcomes.join("; ")
     );

@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
+use tabletop_camera::{Images, Renderer};
 use tabletop_learn::EpisodeRecord;
 use tabletop_runs::config::RunConfig;
 use tabletop_runs::train::TrainingRun;
@@ -41,6 +42,10 @@ pub struct TrainArgs {
     /// recording (`.rrd`).
     #[arg(long)]
     rerun: Option<PathBuf>,
+    /// With --rerun on the physics backend: record the arm too, one frame at every grid step,
+    /// with each camera's pose and its RGB, depth and segmentation images.
+    #[arg(long, requires = "rerun")]
+    cameras: bool,
 }
 
 /// Watches training: the progress bar, and the learning curves in a recording.
@@ -50,6 +55,20 @@ struct TrainObserver {
 }
 
 impl tabletop_learn::Observer for TrainObserver {
+    fn on_step(
+        &mut self,
+        _: tabletop_grid::StateCode,
+        _: tabletop_grid::Action,
+        _: &tabletop_grid::Step,
+    ) {
+        if let Some(curves) = &mut self.curves
+            && curves.arm
+        {
+            curves.steps += 1;
+            curves.recorder.begin_step(curves.steps);
+        }
+    }
+
     fn on_episode(&mut self, record: &EpisodeRecord) {
         self.bar.on_episode(record);
         if let Some(curves) = &mut self.curves {
@@ -66,21 +85,55 @@ struct Curves {
     returns: std::collections::VecDeque<f64>,
     failures: u32,
     epsilon: f64,
+    /// Whether it records the arm and its cameras, one frame per grid step.
+    arm: bool,
+    steps: u64,
 }
 
 impl Curves {
-    fn create(path: &Path, epsilon: f64) -> Result<Curves> {
+    /// The curves alone, or (`run` given) the arm of its physics environment and its cameras
+    /// too.
+    fn create(path: &Path, epsilon: f64, run: Option<&mut TrainingRun>) -> Result<Curves> {
         // A run killed before its curves were moved into place left their temporary file.
         crate::output::remove_stale_temps_of(path);
         let file = crate::output::TempFile::new(path);
-        let recorder = tabletop_record::Recorder::save_curves(file.temp())
-            .map_err(|e| anyhow!("--rerun {}: {e}", path.display()))?;
+        let failed = |e: &dyn std::fmt::Display| anyhow!("--rerun {}: {e}", path.display());
+        let arm = run.is_some();
+        let recorder = match run {
+            None => tabletop_record::Recorder::save_curves(file.temp()).map_err(|e| failed(&e))?,
+            Some(run) => {
+                let scene = &run.scene;
+                let builder = scene.physics()?;
+                let (world, _) = builder
+                    .build(&scene.scene.initial_state(run.spec.seed))
+                    .map_err(|e| anyhow!("scene {}: {e}", scene.source))?;
+                let renderer = Renderer::new(&world, &builder.model)
+                    .map_err(|e| anyhow!("scene {}: {e}", scene.source))?;
+                let recorder = tabletop_record::Recorder::save(file.temp(), 30.0)
+                    .map_err(|e| failed(&e))?
+                    .at_steps_only()
+                    .with_cameras(renderer, Images::ALL)
+                    .map_err(|e| failed(&e))?;
+                recorder
+                    .log_scene(&world, &builder.model)
+                    .map_err(|e| failed(&e))?;
+                let hooks = recorder.clone();
+                run.physics_env_mut()
+                    .ok_or_else(|| {
+                        anyhow!("--cameras records the arm: it needs --backend physics")
+                    })?
+                    .set_hooks(Some(Box::new(move || hooks.world_hook())));
+                recorder
+            }
+        };
         Ok(Curves {
+            arm,
             recorder,
             file,
             returns: Default::default(),
             failures: 0,
             epsilon,
+            steps: 0,
         })
     }
 
@@ -134,7 +187,12 @@ pub fn run(args: TrainArgs) -> Result<()> {
         Some(path) => {
             // A resumed run rewrites its own recording whole.
             crate::output::check_new_file(path, args.force || args.resume)?;
-            Some(Curves::create(path, run.spec.sarsa.epsilon)?)
+            let epsilon = run.spec.sarsa.epsilon;
+            Some(Curves::create(
+                path,
+                epsilon,
+                args.cameras.then_some(&mut run),
+            )?)
         }
         None => None,
     };

@@ -167,14 +167,14 @@ impl ArmModel {
         Ok(model)
     }
 
-    pub(crate) fn check_link(&self, field: &'static str, link: &str) -> Result<(), PhysicsError> {
+    pub(crate) fn check_link(&self, field: &str, link: &str) -> Result<(), PhysicsError> {
         if self.robot.links.iter().any(|l| l.name == link) {
             return Ok(());
         }
         let links: Vec<_> = self.robot.links.iter().map(|l| l.name.as_str()).collect();
         Err(PhysicsError::NoSuchLink {
             source_name: self.source_name.clone(),
-            field,
+            field: field.to_string(),
             link: link.to_string(),
             links: links.join(", "),
         })
@@ -272,7 +272,7 @@ pub(crate) fn base_pose(config: &ArmConfig) -> Pose {
 }
 
 /// A URDF pose (xyz, fixed-axis roll-pitch-yaw) as a rapier pose.
-pub(crate) fn urdf_pose(pose: &urdf_rs::Pose) -> Pose {
+pub fn urdf_pose(pose: &urdf_rs::Pose) -> Pose {
     let [x, y, z] = pose.xyz.0;
     let [roll, pitch, yaw] = pose.rpy.0;
     Pose::from_parts(
@@ -296,8 +296,8 @@ impl Arm {
         multibody_joints: &mut MultibodyJointSet,
         collider_blueprint: ColliderBuilder,
     ) -> Result<Arm, PhysicsError> {
-        model.check_link("tool_link", &config.tool_link)?;
-        model.check_link("suction_link", &config.suction_link)?;
+        model.check_link("physics.arm.tool_link", &config.tool_link)?;
+        model.check_link("physics.arm.suction_link", &config.suction_link)?;
         let base = base_pose(config);
         let options = UrdfLoaderOptions {
             make_roots_fixed: true,

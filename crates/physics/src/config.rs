@@ -6,6 +6,8 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
+use crate::camera::{CameraConfig, validate_cameras};
+
 /// The world's settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -25,6 +27,10 @@ pub struct PhysicsConfig {
     pub suction: SuctionConfig,
     pub breakage: BreakageConfig,
     pub dirt: DirtConfig,
+    /// `[[physics.camera]]`: the cameras (default: one above the table, one on the tool's
+    /// flange; see `tabletop-camera`).
+    #[serde(rename = "camera", skip_serializing_if = "Vec::is_empty")]
+    pub cameras: Vec<CameraConfig>,
 }
 
 impl Default for PhysicsConfig {
@@ -40,6 +46,7 @@ impl Default for PhysicsConfig {
             suction: SuctionConfig::default(),
             breakage: BreakageConfig::default(),
             dirt: DirtConfig::default(),
+            cameras: Vec::new(),
         }
     }
 }
@@ -430,7 +437,7 @@ impl PhysicsConfig {
                 sponge_footprint
             ));
         }
-        Ok(())
+        validate_cameras(&self.cameras)
     }
 }
 

@@ -9,10 +9,10 @@ pub enum PhysicsError {
         source_name: String,
         message: String,
     },
-    #[error("URDF {source_name} has no link `{link}` (physics.arm.{field}): its links are {links}")]
+    #[error("URDF {source_name} has no link `{link}` ({field}): its links are {links}")]
     NoSuchLink {
         source_name: String,
-        field: &'static str,
+        field: String,
         link: String,
         links: String,
     },

@@ -4,6 +4,7 @@
 
 mod arm;
 mod breakage;
+mod camera;
 mod clearance;
 mod config;
 mod dirt;
@@ -13,8 +14,9 @@ mod layout;
 mod tool;
 mod world;
 
-pub use arm::{Arm, ArmJoint, ArmModel, BUILTIN_URDF};
+pub use arm::{Arm, ArmJoint, ArmModel, BUILTIN_URDF, urdf_pose};
 pub use breakage::Breakage;
+pub use camera::{CameraConfig, MAX_CAMERA_FAR, MAX_CAMERA_SIDE};
 pub use config::{
     ArmConfig, BreakageConfig, CupConfig, DirtConfig, PhysicsConfig, SpongeConfig, SuctionConfig,
     TOOL_PAD_LINK, TOOL_POINT_LINK, TableConfig, ToolConfig,

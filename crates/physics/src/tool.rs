@@ -19,7 +19,7 @@ impl ArmModel {
     /// from `tool.flange`, and the tool point at its far face — so a stock URDF, which has
     /// neither, serves the primitives unmodified on disk.
     pub fn mount_tool(&mut self, tool: &ToolConfig, standing: Real) -> Result<(), PhysicsError> {
-        self.check_link("tool.flange", &tool.flange)?;
+        self.check_link("physics.arm.tool.flange", &tool.flange)?;
         let offset = match tool.offset {
             Some(offset) => offset,
             None => self.worked_out_offset(tool, standing)?,

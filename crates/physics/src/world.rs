@@ -97,6 +97,11 @@ impl World {
         sponge_cell: usize,
     ) -> Result<World, PhysicsError> {
         config.validate().map_err(PhysicsError::Config)?;
+        for (i, camera) in config.cameras.iter().enumerate() {
+            if let Some(link) = &camera.link {
+                arm_model.check_link(&format!("physics.camera[{i}].link"), link)?;
+            }
+        }
         let layout = TableLayout::new(width, height, &config.table);
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, config.gravity);

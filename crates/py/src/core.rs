@@ -18,9 +18,12 @@ use tabletop_runs::config::{affordance_spec, load_affordances};
 use tabletop_runs::scene_file::{self, LARGER_SCENES, LoadedScene, PAPER_SCENES};
 use tabletop_runs::{AnyEnv, BACKENDS};
 
+use tabletop_robot::{PhysicsEnv, WorldBuilder};
+
+use crate::cameras::{CameraRig, CameraSpec};
 use crate::errors::{reset_needed, to_py};
 use crate::exclusive::Exclusive;
-use crate::options::{self, Table};
+use crate::options::{self, Observation, Table};
 
 /// A scene by a shipped size (`3x1`) or a scene file's path.
 pub fn load_scene(scene: &str) -> anyhow::Result<LoadedScene> {
@@ -246,8 +249,12 @@ pub struct Core {
     mask_spec: MaskSpec,
     grid: Grid,
     state: StateCode,
-    features: bool,
+    observation: Observation,
     physics: bool,
+    /// The cameras of a `cameras` observation or of `rgb_array` renders.
+    cameras: Option<CameraRig>,
+    /// Builds the world a grid environment renders (`rgb_array` on the grid).
+    grid_worlds: Option<WorldBuilder>,
     phase: Phase,
     names: Names,
     recording: Option<Exclusive<Recording>>,
@@ -263,13 +270,36 @@ impl Core {
         }
     }
 
+    fn feature_array<'py>(&self, py: Python<'py>, state: StateCode) -> Bound<'py, PyAny> {
+        let mut out = vec![0i8; self.grid.feature_count()];
+        self.grid.write_features(state, &mut out);
+        PyArray1::from_vec(py, out).into_any()
+    }
+
+    /// The observation of `state`; a `cameras` one holds the frames last rendered.
     fn observation<'py>(&self, py: Python<'py>, state: StateCode) -> PyResult<Bound<'py, PyAny>> {
-        if self.features {
-            let mut out = vec![0i8; self.grid.feature_count()];
-            self.grid.write_features(state, &mut out);
-            Ok(PyArray1::from_vec(py, out).into_any())
-        } else {
-            Ok(state.0.into_pyobject(py)?.into_any())
+        match self.observation {
+            Observation::Discrete => Ok(state.0.into_pyobject(py)?.into_any()),
+            Observation::Features => Ok(self.feature_array(py, state)),
+            Observation::Cameras => {
+                let obs = PyDict::new(py);
+                obs.set_item(intern!(py, "state"), state.0)?;
+                obs.set_item(intern!(py, "features"), self.feature_array(py, state))?;
+                self.cameras
+                    .as_ref()
+                    .expect("a cameras observation has cameras")
+                    .add_observation(py, &obs)?;
+                Ok(obs.into_any())
+            }
+        }
+    }
+
+    /// Renders the observed cameras when the observation holds them (without the GIL, the
+    /// environment's world being in `env`).
+    fn observe_cameras(env: &AnyEnv, cameras: Option<&mut CameraRig>, observation: Observation) {
+        if let (Observation::Cameras, Some(rig), AnyEnv::Physics(env)) = (observation, cameras, env)
+        {
+            rig.render_observed(env.world().expect("reset built a world"));
         }
     }
 }
@@ -280,7 +310,9 @@ impl Core {
     /// [`MASK_SOURCES`]; `observation`: `discrete` (the state code) or `features`;
     /// `rerun`: a `.rrd` path to save a recording to, or `rerun+http://…` / `connect` to stream.
     #[new]
-    #[pyo3(signature = (scene, backend="grid", max_steps=100, affordances="rules", accuracy=0.9, oracle_noise="fixed", observation="discrete", rerun=None))]
+    /// `cameras`, `images`, `render_camera`, `camera_threads`: the cameras of a `cameras`
+    /// observation and of `rgb_array` renders (`rgb_array`), see [`CameraRig::new`].
+    #[pyo3(signature = (scene, backend="grid", max_steps=100, affordances="rules", accuracy=0.9, oracle_noise="fixed", observation="discrete", rerun=None, cameras=None, images=vec!["rgb".to_string(), "depth".to_string()], render_camera=None, rgb_array=false, camera_threads=1))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -292,14 +324,20 @@ impl Core {
         oracle_noise: &str,
         observation: &str,
         rerun: Option<&str>,
+        cameras: Option<Vec<String>>,
+        images: Vec<String>,
+        render_camera: Option<&str>,
+        rgb_array: bool,
+        camera_threads: i64,
     ) -> PyResult<Core> {
-        let features = options::features(observation)?;
         if !BACKENDS.contains(&backend) {
             return Err(PyValueError::new_err(format!(
                 "backend `{backend}` is unknown: expected {}",
                 BACKENDS.join(" or ")
             )));
         }
+        let observation = options::observation(observation, backend == "physics")?;
+        let camera_threads = options::at_least_one("camera_threads", camera_threads)? as usize;
         let max_steps = options::at_least_one("max_steps", max_steps)?;
         let loaded = load_scene(scene).map_err(to_py)?;
         let grid = loaded.scene.grid;
@@ -332,6 +370,32 @@ impl Core {
                 }))
             }
         };
+        let wants_cameras = observation == Observation::Cameras || rgb_array;
+        let (camera_rig, grid_worlds) = if wants_cameras {
+            let builder = loaded.physics().map_err(to_py)?;
+            let rig = py.detach(|| {
+                let (world, _) = builder
+                    .build(&loaded.scene.initial_state(0))
+                    .map_err(|e| anyhow::anyhow!("scene {}: {e}", loaded.source))?;
+                Ok::<_, anyhow::Error>(CameraRig::new(
+                    &world,
+                    &builder.model,
+                    cameras,
+                    &images,
+                    render_camera,
+                    camera_threads,
+                ))
+            });
+            let rig = rig.map_err(to_py)??;
+            (Some(rig), (!physics).then_some(builder))
+        } else {
+            if cameras.is_some() || render_camera.is_some() {
+                return Err(PyValueError::new_err(
+                    "cameras and render_camera choose what a cameras observation or an rgb_array render shows: pass observation='cameras' or render_mode='rgb_array'",
+                ));
+            }
+            (None, None)
+        };
         let masks = mask_spec.build(grid, 0);
         let mut core = Core {
             env: Exclusive::new(env),
@@ -339,8 +403,10 @@ impl Core {
             mask_spec,
             grid,
             state: StateCode(0),
-            features,
+            observation,
             physics,
+            cameras: camera_rig,
+            grid_worlds,
             phase: Phase::NeverReset,
             names: Names::new(py),
             recording,
@@ -374,8 +440,13 @@ impl Core {
             *self.masks.get_mut() = self.mask_spec.build(self.grid, s);
         }
         let env = self.env.get_mut();
+        let (cameras, observation) = (self.cameras.as_mut(), self.observation);
         self.state = if self.physics {
-            py.detach(|| env.reset(seed))
+            py.detach(|| {
+                let state = env.reset(seed);
+                Core::observe_cameras(env, cameras, observation);
+                state
+            })
         } else {
             env.reset(seed)
         };
@@ -431,8 +502,13 @@ impl Core {
             recording.recorder.begin_step(recording.global_step);
         }
         let env = self.env.get_mut();
+        let (cameras, observation) = (self.cameras.as_mut(), self.observation);
         let step = if self.physics {
-            py.detach(|| env.step(action))
+            py.detach(|| {
+                let step = env.step(action);
+                Core::observe_cameras(env, cameras, observation);
+                step
+            })
         } else {
             env.step(action)
         };
@@ -538,6 +614,55 @@ impl Core {
         let mut out = vec![0i8; self.grid.feature_count()];
         self.grid.write_features(StateCode(code), &mut out);
         Ok(PyArray1::from_vec(py, out))
+    }
+
+    /// `(name, width, height, far, segment names)` of each observed camera, and the images
+    /// each gives: what a `cameras` observation's spaces are built from.
+    fn camera_specs(&self) -> (Vec<CameraSpec>, Vec<&'static str>) {
+        match &self.cameras {
+            Some(rig) => (rig.specs(), rig.image_names()),
+            None => (Vec::new(), Vec::new()),
+        }
+    }
+
+    /// The render camera's RGB of the current state (H×W×3 uint8): on the physics backend the
+    /// world as it stands, on the grid the world built in the grid state (the arm at hover
+    /// height over its cell, nothing stepped but the settling of a new world).
+    fn render_rgb<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        if self.phase == Phase::NeverReset {
+            return Err(reset_needed(
+                py,
+                "render() before reset(): call reset() first".into(),
+            ));
+        }
+        let Some(rig) = self.cameras.as_mut() else {
+            return Err(PyValueError::new_err(
+                "render_mode is not rgb_array: this environment has no camera to render",
+            ));
+        };
+        let env = self.env.get_mut();
+        match (&self.grid_worlds, env) {
+            (None, AnyEnv::Physics(env)) => {
+                let (env, shown): (&mut PhysicsEnv, &mut CameraRig) = (env, &mut *rig);
+                py.detach(move || shown.render_shown(env.world().expect("reset built a world")))
+            }
+            (Some(builder), _) => {
+                let state = self
+                    .grid
+                    .decode(self.state)
+                    .map_err(|e| PyValueError::new_err(e.to_string()))?;
+                py.detach(|| {
+                    let (world, _) = builder.build(&state)?;
+                    rig.render_shown(&world);
+                    Ok::<_, tabletop_robot::BuildError>(())
+                })
+                .map_err(|e| PyValueError::new_err(format!("render: {e}")))?;
+            }
+            (None, AnyEnv::Grid(_)) => {
+                unreachable!("a grid environment's cameras come with its builder")
+            }
+        }
+        Ok(rig.shown_rgb(py))
     }
 
     /// Ends a recording: writes out what it holds and, saved to a file, the file's end. A write

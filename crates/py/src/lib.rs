@@ -4,10 +4,12 @@
 //! and masks, and trains runs. Every bad input raises a Python exception that names it; nothing
 //! here may panic across the boundary.
 
+mod cameras;
 mod core;
 mod errors;
 mod exclusive;
 mod options;
+mod physics_vector;
 mod sweep;
 mod train;
 mod vector;
@@ -18,6 +20,7 @@ use pyo3::prelude::*;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<core::Core>()?;
     m.add_class::<vector::VectorCore>()?;
+    m.add_class::<physics_vector::PhysicsVectorCore>()?;
     m.add_class::<sweep::SweepCore>()?;
     m.add_function(wrap_pyfunction!(core::shipped_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(core::scene_info, m)?)?;

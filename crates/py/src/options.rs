@@ -4,13 +4,33 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use tabletop_grid::Grid;
 
-/// `observation=`: `discrete` (false) or `features` (true).
-pub fn features(observation: &str) -> PyResult<bool> {
+/// What an environment observes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Observation {
+    /// The paper's state code.
+    Discrete,
+    /// The decoded state as flags.
+    Features,
+    /// Camera images, with the state code and the flags beside them (physics only).
+    Cameras,
+}
+
+/// `observation=`: `discrete`, `features`, or `cameras` where the backend has cameras.
+pub fn observation(observation: &str, physics: bool) -> PyResult<Observation> {
     match observation {
-        "discrete" => Ok(false),
-        "features" => Ok(true),
+        "discrete" => Ok(Observation::Discrete),
+        "features" => Ok(Observation::Features),
+        "cameras" if physics => Ok(Observation::Cameras),
+        "cameras" => Err(PyValueError::new_err(
+            "observation `cameras` needs the physics backend (PhysicsEnv, PhysicsVectorEnv): the grid has no world to see",
+        )),
         other => Err(PyValueError::new_err(format!(
-            "observation `{other}` is unknown: expected discrete (the state code) or features (the decoded state as flags)"
+            "observation `{other}` is unknown: expected discrete (the state code), features (the decoded state as flags){}",
+            if physics {
+                " or cameras (camera images beside both)"
+            } else {
+                ""
+            }
         ))),
     }
 }

@@ -71,15 +71,20 @@ impl VectorCore {
     }
 
     fn mask_array<'py>(&self, py: Python<'py>, bits: &[u8]) -> Bound<'py, PyArray2<bool>> {
-        let a = self.grid.action_count();
-        let mut out = Vec::with_capacity(bits.len() * a);
-        for &b in bits {
-            out.extend((0..a).map(|i| b >> i & 1 == 1));
-        }
-        Array2::from_shape_vec((bits.len(), a), out)
-            .expect("one row per environment")
-            .into_pyarray(py)
+        mask_rows(py, &self.grid, bits)
     }
+}
+
+/// Masks as a `[N, actions]` bool array, one row per environment's bits.
+pub fn mask_rows<'py>(py: Python<'py>, grid: &Grid, bits: &[u8]) -> Bound<'py, PyArray2<bool>> {
+    let a = grid.action_count();
+    let mut out = Vec::with_capacity(bits.len() * a);
+    for &b in bits {
+        out.extend((0..a).map(|i| b >> i & 1 == 1));
+    }
+    Array2::from_shape_vec((bits.len(), a), out)
+        .expect("one row per environment")
+        .into_pyarray(py)
 }
 
 #[pymethods]
@@ -96,7 +101,7 @@ impl VectorCore {
         oracle_noise: &str,
         observation: &str,
     ) -> PyResult<VectorCore> {
-        let features = options::features(observation)?;
+        let features = options::observation(observation, false)? == options::Observation::Features;
         let num_envs = options::at_least_one("num_envs", num_envs)? as usize;
         let max_steps = options::at_least_one("max_steps", max_steps)?;
         let loaded = load_scene(scene).map_err(to_py)?;

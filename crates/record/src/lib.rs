@@ -14,6 +14,7 @@
 //! - per training episode (timeline `episode`): `training/return`,
 //!   `training/moving_average`, `training/failures`, `training/epsilon`.
 
+mod cameras;
 mod file;
 mod scene;
 
@@ -24,9 +25,11 @@ use rerun::blueprint::{
     Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
 };
 use rerun::{RecordingStream, RecordingStreamBuilder};
+use tabletop_camera::{Images, Renderer};
 use tabletop_physics::{ArmModel, Object, StepHook, World};
 use thiserror::Error;
 
+pub use cameras::camera_path;
 pub use file::read_recording;
 pub use scene::{CLEAN_COLOR, DIRTY_COLOR, cell_color};
 
@@ -51,6 +54,10 @@ struct Frames {
     last: f64,
     count: u64,
     broken: bool,
+    /// A grid step began: its first frame is logged whatever the rate.
+    step_started: bool,
+    /// Worlds (episodes) started so far.
+    worlds: u32,
 }
 
 /// A recording stream and its frame clock. Clones share both.
@@ -62,6 +69,8 @@ pub struct Recorder {
     series_named: Arc<Mutex<bool>>,
     /// The file written, for a recording saved to one.
     file: Option<file::RecordingFile>,
+    /// The cameras it logs, if asked.
+    cameras: Option<Arc<Mutex<cameras::CameraLog>>>,
 }
 
 /// One grid step, as the recording shows it.
@@ -90,9 +99,12 @@ impl Recorder {
                 last: 0.0,
                 count: 0,
                 broken: false,
+                step_started: false,
+                worlds: 0,
             })),
             series_named: Arc::new(Mutex::new(false)),
             file: None,
+            cameras: None,
         }
     }
 
@@ -133,6 +145,25 @@ impl Recorder {
         Ok(Recorder::with_stream(stream, rate_hz))
     }
 
+    /// Logs `renderer`'s cameras too: each one's pose at every frame, and its `images` at the
+    /// first frame of each episode and of each grid step ([`Recorder::begin_step`]).
+    pub fn with_cameras(
+        mut self,
+        renderer: Renderer,
+        images: Images,
+    ) -> Result<Recorder, RecordError> {
+        let log = cameras::CameraLog::new(&self.stream, renderer, images)?;
+        self.cameras = Some(Arc::new(Mutex::new(log)));
+        Ok(self)
+    }
+
+    /// Logs frames only at the start of an episode and of a grid step (and when the cup
+    /// breaks), not at a rate: for long runs, such as training.
+    pub fn at_steps_only(self) -> Recorder {
+        self.frames.lock().expect("not poisoned").period = f64::INFINITY;
+        self
+    }
+
     pub fn stream(&self) -> &RecordingStream {
         &self.stream
     }
@@ -150,14 +181,34 @@ impl Recorder {
     /// Starts an episode: its world's clock starts at 0, the recording's runs on; logs the
     /// first frame.
     pub fn start_episode(&self, episode: u32, world: &World) -> Result<(), RecordError> {
-        {
-            let mut f = self.frames.lock().expect("not poisoned");
-            f.offset = f.last + f.period;
-            f.next = 0.0;
-            f.broken = false;
-        }
-        self.stream.set_time_sequence("episode", episode as i64);
+        self.next_world(episode);
         self.frame(world, true)
+    }
+
+    /// A new world's clock starts at 0: the recording's runs on past the last frame.
+    fn next_world(&self, episode: u32) {
+        let mut f = self.frames.lock().expect("not poisoned");
+        // Frames only at steps have no rate: the next world starts a frame's time later.
+        let gap = if f.period.is_finite() {
+            f.period
+        } else {
+            1.0 / 30.0
+        };
+        f.offset = f.last + gap;
+        f.next = 0.0;
+        f.broken = false;
+        f.step_started = self.cameras.is_some() || f.period.is_infinite();
+        f.worlds = episode + 1;
+        self.stream.set_time_sequence("episode", episode as i64);
+    }
+
+    /// A step hook for a world built without the caller seeing it (a training episode's): it
+    /// starts the world's episode on the recording, then logs its frames as
+    /// [`Recorder::frame_hook`] does.
+    pub fn world_hook(&self) -> StepHook {
+        let episode = self.frames.lock().expect("not poisoned").worlds;
+        self.next_world(episode);
+        self.frame_hook()
     }
 
     /// Logs a frame of `world` if one is due at its time (always when `force`).
@@ -166,7 +217,8 @@ impl Recorder {
         let t = world.time();
         // A break is shown the moment it happens, whatever the rate.
         let breaks_now = !f.broken && world.breakage().is_some();
-        if !force && !breaks_now && t + 1e-9 < f.next {
+        let step_starts = std::mem::take(&mut f.step_started);
+        if !force && !breaks_now && !step_starts && t + 1e-9 < f.next {
             return Ok(());
         }
         f.next = t + f.period;
@@ -174,6 +226,11 @@ impl Recorder {
         f.count += 1;
         self.stream.set_duration_secs("sim_time", f.last);
         scene::log_frame(&self.stream, world)?;
+        if let Some(cameras) = &self.cameras {
+            let mut cameras = cameras.lock().expect("not poisoned");
+            cameras.due |= step_starts;
+            cameras.log(&self.stream, world, force)?;
+        }
         if !f.broken
             && let Some(breakage) = world.breakage()
         {
@@ -196,6 +253,10 @@ impl Recorder {
     /// carry its number on the `step` timeline.
     pub fn begin_step(&self, global_step: u64) {
         self.stream.set_time_sequence("step", global_step as i64);
+        // With cameras, or frames only at steps, a step's first frame is logged whatever the
+        // rate (a plain recording keeps its rate alone).
+        let mut f = self.frames.lock().expect("not poisoned");
+        f.step_started = self.cameras.is_some() || f.period.is_infinite();
     }
 
     /// Logs one grid step (after its primitive), at `global_step` on the `step` timeline.

@@ -4,54 +4,23 @@ use rerun::{
     Boxes3D, Capsules3D, Color, Cylinders3D, Ellipsoids3D, Points3D, Quaternion, RecordingStream,
     Scalars, TextLog, Transform3D, ViewCoordinates,
 };
-use tabletop_physics::rapier_urdf::urdf_rs::{self, Geometry};
+use tabletop_physics::rapier_urdf::urdf_rs::Geometry;
 use tabletop_physics::{ArmModel, Object, Pose, World};
 
 use crate::{RecordError, object_path};
 
-/// A dirty cell's colour (a brownish grey) and a clean one's (near white).
-pub const DIRTY_COLOR: [u8; 3] = [122, 98, 72];
-pub const CLEAN_COLOR: [u8; 3] = [236, 236, 230];
-const CUP_COLOR: [u8; 3] = [220, 235, 245];
-const SPONGE_COLOR: [u8; 3] = [245, 205, 60];
-const TABLE_COLOR: [u8; 3] = [160, 120, 80];
-
-/// A cell's colour: the dirty colour blended towards the clean one by the wiped fraction, and
-/// exactly the clean colour once the cell counts as clean.
-pub fn cell_color(wiped_fraction: f32, clean: bool) -> [u8; 3] {
-    if clean {
-        return CLEAN_COLOR;
-    }
-    let t = wiped_fraction.clamp(0.0, 1.0) * 0.8;
-    std::array::from_fn(|i| {
-        (DIRTY_COLOR[i] as f32 + (CLEAN_COLOR[i] as f32 - DIRTY_COLOR[i] as f32) * t) as u8
-    })
-}
+use tabletop_camera::look::{self, CELL_SQUARE, CUP_COLOR, SPONGE_COLOR, TABLE_COLOR};
+pub use tabletop_camera::look::{CLEAN_COLOR, DIRTY_COLOR, cell_color};
 
 fn color([r, g, b]: [u8; 3]) -> Color {
     Color::from_rgb(r, g, b)
 }
 
-fn transform(pose: &Pose) -> Transform3D {
+pub(crate) fn transform(pose: &Pose) -> Transform3D {
     let t = pose.translation;
     let q = pose.rotation;
     Transform3D::from_translation_rotation(
         [t.x, t.y, t.z],
-        Quaternion::from_xyzw([q.x, q.y, q.z, q.w]),
-    )
-}
-
-fn urdf_transform(origin: &urdf_rs::Pose) -> Transform3D {
-    let [x, y, z] = origin.xyz.0;
-    let [roll, pitch, yaw] = origin.rpy.0;
-    let q = tabletop_physics::Rotation::from_euler(
-        tabletop_physics::EulerRot::ZYX,
-        yaw as f32,
-        pitch as f32,
-        roll as f32,
-    );
-    Transform3D::from_translation_rotation(
-        [x as f32, y as f32, z as f32],
         Quaternion::from_xyzw([q.x, q.y, q.z, q.w]),
     )
 }
@@ -137,46 +106,15 @@ pub fn log_static(s: &RecordingStream, world: &World, model: &ArmModel) -> Resul
             .with_colors([color(TABLE_COLOR)])
             .with_fill_mode(rerun::FillMode::Solid),
     )?;
-    // The arm: each link's visual shapes (its collision shapes where it has none).
+    // The arm: each link's shapes as the cameras see them.
     for (name, _) in world.link_poses() {
         let Some(link) = model.robot.links.iter().find(|l| l.name == name) else {
             continue;
         };
-        let shapes: Vec<(&urdf_rs::Pose, &Geometry, [u8; 3])> = if link.visual.is_empty() {
-            link.collision
-                .iter()
-                .map(|c| (&c.origin, &c.geometry, [150, 150, 160]))
-                .collect()
-        } else {
-            link.visual
-                .iter()
-                .map(|v| {
-                    let rgb = v
-                        .material
-                        .as_ref()
-                        .and_then(|m| m.color.as_ref())
-                        .or_else(|| {
-                            let name = v.material.as_ref().map(|m| m.name.as_str())?;
-                            model
-                                .robot
-                                .materials
-                                .iter()
-                                .find(|m| m.name == name)?
-                                .color
-                                .as_ref()
-                        })
-                        .map_or([150, 150, 160], |c| {
-                            let [r, g, b, _] = c.rgba.0;
-                            [(r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8]
-                        });
-                    (&v.origin, &v.geometry, rgb)
-                })
-                .collect()
-        };
-        for (k, (origin, geometry, rgb)) in shapes.into_iter().enumerate() {
+        for (k, shape) in look::link_shapes(model, link).into_iter().enumerate() {
             let path = format!("world/arm/{name}/shape_{k}");
-            s.log_static(path.as_str(), &urdf_transform(origin))?;
-            log_geometry(s, &format!("{path}/geometry"), geometry, rgb)?;
+            s.log_static(path.as_str(), &transform(&shape.origin))?;
+            log_geometry(s, &format!("{path}/geometry"), shape.geometry, shape.color)?;
         }
     }
     let cup = &config.cup;
@@ -220,7 +158,7 @@ pub fn log_frame(s: &RecordingStream, world: &World) -> Result<(), RecordError> 
         "world/cells",
         &Boxes3D::from_centers_and_half_sizes(
             centers,
-            vec![[c * 0.47, c * 0.47, 0.0005]; layout.cells()],
+            vec![[c * CELL_SQUARE, c * CELL_SQUARE, 0.0005]; layout.cells()],
         )
         .with_colors(colors)
         .with_fill_mode(rerun::FillMode::Solid),

@@ -8,11 +8,13 @@ pub mod config;
 pub mod dataset;
 pub mod model_file;
 pub mod output;
+pub mod policy;
 pub mod scene_file;
 pub mod sweep;
 pub mod train;
 
 pub use backend::{AnyEnv, BACKENDS};
 pub use config::{LearnOptions, MethodOptions, RunConfig};
+pub use policy::GreedyPolicy;
 pub use scene_file::LoadedScene;
 pub use train::{Summary, TrainingRun};

@@ -209,6 +209,14 @@ impl TrainingRun {
         self
     }
 
+    /// The physics backend's environment (None on the grid): to watch its worlds.
+    pub fn physics_env_mut(&mut self) -> Option<&mut tabletop_robot::PhysicsEnv> {
+        match &mut self.env {
+            AnyEnv::Physics(env) => Some(env),
+            AnyEnv::Grid(_) => None,
+        }
+    }
+
     /// The episodes run so far, those of earlier sessions included.
     pub fn records(&self) -> &[EpisodeRecord] {
         &self.records

@@ -1,0 +1,154 @@
+//! A ray against a cylinder in closed form. parry casts rays on cylinders by GJK (iterative, a
+//! few hundred nanoseconds, stopping within a tolerance of the surface); the shipped arm is
+//! nine cylinders, so its pixels went to GJK. This is the exact solution of the quadratic for
+//! the side and the plane of each cap, on parry's own `Cylinder` (along y), with parry's
+//! `solid` convention: a ray starting inside hits at 0.
+
+use rapier3d::math::{Pose, Real, Vector};
+use rapier3d::parry::query::Ray;
+use rapier3d::parry::shape::Cylinder;
+
+/// Where `ray` (in the world) enters `cylinder` at `pose`, no farther than `max`: the time of
+/// impact along the ray and the outward normal there, in the world.
+pub(crate) fn cast(
+    cylinder: &Cylinder,
+    pose: &Pose,
+    ray: &Ray,
+    max: Real,
+) -> Option<(Real, Vector)> {
+    let o = pose.inverse_transform_point(ray.origin);
+    let d = pose.rotation.inverse() * ray.dir;
+    let (h, r) = (cylinder.half_height, cylinder.radius);
+    let radial = o.x * o.x + o.z * o.z - r * r;
+    let in_slab = o.y.abs() <= h;
+    if radial <= 0.0 && in_slab {
+        return Some((0.0, pose.rotation * Vector::Y));
+    }
+    let mut best: Option<(Real, Vector)> = None;
+    // The side, entered from outside the infinite cylinder while moving towards its axis.
+    let a = d.x * d.x + d.z * d.z;
+    let b = o.x * d.x + o.z * d.z;
+    if radial > 0.0 && a > 0.0 && b < 0.0 {
+        let disc = b * b - a * radial;
+        if disc >= 0.0 {
+            let t = (-b - disc.sqrt()) / a;
+            if t <= max && (o.y + t * d.y).abs() <= h {
+                let n = Vector::new(o.x + t * d.x, 0.0, o.z + t * d.z) / r;
+                best = Some((t, n));
+            }
+        }
+    }
+    // The cap on the side the ray comes from.
+    if !in_slab {
+        let (cap, toward) = if o.y > h {
+            (h, d.y < 0.0)
+        } else {
+            (-h, d.y > 0.0)
+        };
+        if toward {
+            let t = (cap - o.y) / d.y;
+            let (x, z) = (o.x + t * d.x, o.z + t * d.z);
+            if t <= max && x * x + z * z <= r * r && best.is_none_or(|(s, _)| t < s) {
+                best = Some((t, Vector::new(0.0, cap.signum(), 0.0)));
+            }
+        }
+    }
+    best.map(|(t, n)| (t, pose.rotation * n))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rapier3d::math::Rotation;
+
+    const H: Real = 0.2;
+    const R: Real = 0.05;
+
+    fn inside(pose: &Pose, point: Vector) -> bool {
+        let p = pose.inverse_transform_point(point);
+        p.x.hypot(p.z) <= R && p.y.abs() <= H
+    }
+
+    /// The first time `ray` is inside, marched in 0.1 mm steps and bisected.
+    fn marched(pose: &Pose, ray: &Ray, max: Real) -> Option<Real> {
+        let step = 1e-4 / ray.dir.length();
+        let mut t = 0.0;
+        while t <= max {
+            if inside(pose, ray.point_at(t)) {
+                let (mut lo, mut hi) = ((t - step).max(0.0), t);
+                if t == 0.0 {
+                    return Some(0.0);
+                }
+                for _ in 0..40 {
+                    let mid = (lo + hi) / 2.0;
+                    if inside(pose, ray.point_at(mid)) {
+                        hi = mid
+                    } else {
+                        lo = mid
+                    }
+                }
+                return Some(hi);
+            }
+            t += step;
+        }
+        None
+    }
+
+    /// Against the ray marched through the exact solid: the same hits and times, outward unit
+    /// normals on the side and the caps. (parry's GJK, which this replaces, stopped up to
+    /// millimetres off the surface at rims and gave normals of its last simplex.)
+    #[test]
+    fn agrees_with_the_solid_marched_along_rays_from_every_side() {
+        let cylinder = Cylinder::new(H, R);
+        let pose = Pose::from_parts(
+            Vector::new(0.3, -0.1, 0.2),
+            Rotation::from_euler(rapier3d::glamx::EulerRot::ZYX, 0.4, -0.7, 1.1),
+        );
+        let mut state = 12345u32;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state as Real / u32::MAX as Real * 2.0 - 1.0
+        };
+        let (mut hits, mut misses) = (0, 0);
+        for _ in 0..3000 {
+            let origin = pose.translation + Vector::new(next(), next(), next()) * 0.5;
+            let aim = pose.translation + Vector::new(next(), next(), next()) * 0.12;
+            let ray = Ray::new(origin, (aim - origin) * (0.5 + next().abs()));
+            let max = 2.0;
+            match (cast(&cylinder, &pose, &ray, max), marched(&pose, &ray, max)) {
+                (Some((t, n)), Some(reference)) => {
+                    hits += 1;
+                    assert!(
+                        (t - reference).abs() * ray.dir.length() < 2e-4,
+                        "{t} vs {reference}"
+                    );
+                    if t > 0.0 {
+                        let p = pose.inverse_transform_point(ray.point_at(t));
+                        let local = pose.rotation.inverse() * n;
+                        let expected = if (p.y.abs() - H).abs() < 1e-5 {
+                            Vector::new(0.0, p.y.signum(), 0.0)
+                        } else {
+                            Vector::new(p.x, 0.0, p.z).normalize()
+                        };
+                        assert!(
+                            (local - expected).length() < 1e-4,
+                            "{local:?} vs {expected:?}"
+                        );
+                        assert!(n.dot(ray.dir) < 0.0, "an entering hit faces the ray");
+                    }
+                }
+                (None, None) => misses += 1,
+                (Some((t, _)), None) => {
+                    // A chord shorter than the march's step: a graze of the surface.
+                    let p = pose.inverse_transform_point(ray.point_at(t));
+                    let off = (p.x.hypot(p.z) - R).abs().min((p.y.abs() - H).abs());
+                    assert!(off < 1e-5, "a hit off the surface at {p:?}");
+                }
+                (None, Some(reference)) => panic!("missed a hit at {reference}"),
+            }
+        }
+        assert!(hits > 300 && misses > 300, "{hits} hits, {misses} misses");
+    }
+}

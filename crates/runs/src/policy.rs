@@ -1,0 +1,87 @@
+//! A trained policy played greedily: a Q-table checkpoint and the method its run's
+//! `config.toml` gives (so that a shielded policy keeps its shield), as `record` and `render`
+//! play it.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, anyhow, bail};
+use rand::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+use tabletop_grid::{Action, ActionMask, Affordances, StateCode};
+use tabletop_learn::{AffordanceSource, Checkpoint, EpsilonGreedy, Method};
+
+use crate::config::RunConfig;
+use crate::scene_file::LoadedScene;
+
+/// A checkpoint's greedy policy on a scene of its table size.
+pub struct GreedyPolicy {
+    /// The checkpoint's path, for messages.
+    pub source: String,
+    pub checkpoint: Checkpoint,
+    pub method: Method,
+    affordances: AffordanceSource,
+    choice: EpsilonGreedy,
+    rng: Pcg64Mcg,
+}
+
+/// What the policy chose in a state, and what it saw there.
+pub struct Decision {
+    pub action: Action,
+    /// The Q-table's row of the state.
+    pub q: Vec<f32>,
+    /// The afforded set of the state.
+    pub afforded: ActionMask,
+}
+
+impl GreedyPolicy {
+    /// The checkpoint at `path`, for `scene` (of the same size); `seed` breaks ties.
+    pub fn load(path: &Path, scene: &LoadedScene, seed: u64) -> Result<GreedyPolicy> {
+        let source = path.display().to_string();
+        let bytes =
+            std::fs::read(path).with_context(|| format!("policy {source}: cannot read it"))?;
+        let checkpoint =
+            Checkpoint::from_bytes(&bytes).map_err(|e| anyhow!("policy {source}: {e}"))?;
+        let grid = scene.scene.grid;
+        if checkpoint.grid != grid {
+            bail!(
+                "policy {source} is for a {}x{} table, but scene {} is {}: pass a scene of the same size",
+                checkpoint.grid.width(),
+                checkpoint.grid.height(),
+                scene.source,
+                scene.size()
+            );
+        }
+        let config_path = path.with_file_name("config.toml");
+        let config = config_path
+            .exists()
+            .then(|| RunConfig::read(&config_path))
+            .transpose()?;
+        let method = config
+            .as_ref()
+            .map_or_else(Method::classic, |c| c.method.clone());
+        let run_seed = config.as_ref().map_or(0, |c| c.seed);
+        Ok(GreedyPolicy {
+            source,
+            affordances: method.affordances.build_for_run(grid, run_seed),
+            choice: EpsilonGreedy::new(0.0, method.mode, grid.all_actions()),
+            checkpoint,
+            method,
+            rng: Pcg64Mcg::seed_from_u64(seed),
+        })
+    }
+
+    /// The greedy action in `state`.
+    pub fn decide(&mut self, state: StateCode) -> Decision {
+        let q = self.checkpoint.q.row(state).to_vec();
+        let afforded = self.affordances.afforded(state);
+        let action = self
+            .choice
+            .select(&q, state, &mut self.affordances, &mut self.rng)
+            .action;
+        Decision {
+            action,
+            q,
+            afforded,
+        }
+    }
+}
