@@ -25,7 +25,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-mod cylinder;
+mod closed_form;
 mod frame;
 pub mod look;
 mod pinhole;

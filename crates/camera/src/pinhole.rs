@@ -91,17 +91,6 @@ impl Camera {
             }
         }
     }
-
-    /// The direction, in its own frame, of the ray through pixel (`column`, `row`)'s centre,
-    /// with a z of 1 (so that a point `t` along it is at depth `t`).
-    pub(crate) fn pixel_direction(&self, column: usize, row: usize) -> Vector {
-        let (w, h) = (self.width() as f32, self.height() as f32);
-        Vector::new(
-            (column as f32 + 0.5 - w / 2.0) / self.focal,
-            (row as f32 + 0.5 - h / 2.0) / self.focal,
-            1.0,
-        )
-    }
 }
 
 /// The frame at `eye` whose z looks at `target` and whose −y is as near `up` as it can be.

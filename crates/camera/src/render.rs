@@ -15,11 +15,11 @@ use rapier3d::parry::query::Ray;
 use tabletop_physics::{ArmModel, CameraConfig, World};
 
 use crate::CameraError;
-use crate::cylinder;
+use crate::closed_form;
 use crate::frame::{Frame, Images, NO_DEPTH};
 use crate::look::{BACKGROUND_COLOR, CELL_SQUARE, TABLE_COLOR, cell_color};
 use crate::pinhole::{Camera, default_cameras};
-use crate::shapes::{BACKGROUND, Shapes};
+use crate::shapes::{BACKGROUND, Closed, Part, Shapes};
 
 /// Side of a culling tile, pixels.
 const TILE: usize = 8;
@@ -56,6 +56,8 @@ struct Scratch {
 struct Visible {
     part: usize,
     pose: Pose,
+    /// The world in the shape's frame: rays are cast there.
+    to_local: Pose,
     /// The nearest depth its bounding box reaches.
     near: Real,
     /// Pixels its projection covers: columns `x0..x1`, rows `y0..y1`.
@@ -230,39 +232,51 @@ fn cull(shapes: &Shapes, camera: &Camera, eye: &Pose, scratch: &mut Scratch) {
     let (cx, cy) = (width as Real / 2.0, height as Real / 2.0);
     scratch.visible.clear();
     for (part, (shape, pose)) in shapes.parts.iter().zip(&scratch.poses).enumerate() {
-        // Loosened: parry's support-map ray casts (cylinders, meshes' hulls) stop within a
-        // tolerance of the surface, a hair outside its exact bounds.
-        let seen = shape
+        // The corners of the shape's own bounding box, in the camera's frame (tighter than an
+        // axis-aligned box around them for a tilted link). Loosened: parry's support-map casts
+        // (meshes' hulls and the like) stop within a tolerance of the surface.
+        let to_view = to_camera * *pose;
+        let corners = shape
             .shape
-            .compute_aabb(&(to_camera * *pose))
-            .loosened(CULL_MARGIN);
-        let (lo, hi) = (seen.mins, seen.maxs);
-        if hi.z < near || lo.z > far {
+            .compute_local_aabb()
+            .loosened(CULL_MARGIN)
+            .vertices()
+            .map(|c| to_view.transform_point(c));
+        let (mut lo_z, mut hi_z) = (Real::INFINITY, Real::NEG_INFINITY);
+        for c in &corners {
+            (lo_z, hi_z) = (lo_z.min(c.z), hi_z.max(c.z));
+        }
+        if hi_z < near || lo_z > far {
             continue;
         }
-        let rect = if lo.z <= near {
+        let rect = if lo_z <= near {
             // Reaching behind the image plane: it may cover any pixel.
             [0, width, 0, height]
         } else {
-            // The extremes of x/z and y/z over the box: at its nearest or farthest depth.
-            let extent = |a: Real, b: Real, centre: Real, size: usize| {
-                let min = if a < 0.0 { a / lo.z } else { a / hi.z };
-                let max = if b < 0.0 { b / hi.z } else { b / lo.z };
-                let clamp = |p: Real| p.clamp(0.0, size as Real);
-                (
-                    clamp((f * min + centre).floor() - 1.0) as usize,
-                    clamp((f * max + centre).ceil() + 1.0) as usize,
-                )
-            };
-            let (x0, x1) = extent(lo.x, hi.x, cx, width);
-            let (y0, y1) = extent(lo.y, hi.y, cy, height);
-            [x0, x1, y0, y1]
+            let (mut x0, mut x1, mut y0, mut y1) = (
+                Real::INFINITY,
+                Real::NEG_INFINITY,
+                Real::INFINITY,
+                Real::NEG_INFINITY,
+            );
+            for c in &corners {
+                let (x, y) = (f * c.x / c.z + cx, f * c.y / c.z + cy);
+                (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+            }
+            let clamp = |p: Real, size: usize| p.clamp(0.0, size as Real) as usize;
+            [
+                clamp(x0.floor() - 1.0, width),
+                clamp(x1.ceil() + 1.0, width),
+                clamp(y0.floor() - 1.0, height),
+                clamp(y1.ceil() + 1.0, height),
+            ]
         };
         if rect[0] < rect[1] && rect[2] < rect[3] {
             scratch.visible.push(Visible {
                 part,
                 pose: *pose,
-                near: lo.z,
+                to_local: pose.inverse(),
+                near: lo_z,
                 rect,
             });
         }
@@ -328,6 +342,28 @@ impl<'a> TableTop<'a> {
     }
 }
 
+/// Where `ray` (in the world) enters `part`, no farther than `max`: closed forms for cylinders
+/// and boxes, parry's casts for the rest (meshes, capsules, balls). The normal is the world's.
+fn cast(part: &Part, v: &Visible, ray: &Ray, max: Real) -> Option<(Real, Vector)> {
+    let local = || {
+        Ray::new(
+            v.to_local.transform_point(ray.origin),
+            v.to_local.rotation * ray.dir,
+        )
+    };
+    let hit = match &part.closed {
+        Some(Closed::Cylinder(c)) => closed_form::cylinder(c, &local(), max),
+        Some(Closed::Cuboid(c)) => closed_form::cuboid(c, &local(), max),
+        None => {
+            return part
+                .shape
+                .cast_ray_and_get_normal(&v.pose, ray, max, true)
+                .map(|hit| (hit.time_of_impact, hit.normal));
+        }
+    };
+    hit.map(|(t, n)| (t, v.pose.rotation * n))
+}
+
 /// Rows `row..row + TILE` of each image asked for.
 struct Band<'a> {
     row: usize,
@@ -356,13 +392,22 @@ impl Pass<'_> {
         let tiles_x = width.div_ceil(TILE);
         let (near, far) = (self.camera.config().near, self.camera.config().far);
         let ty = band.row / TILE;
+        // A pixel's ray direction is linear in its column and row (its depth is 1).
+        let f = self.camera.focal_length();
+        let (w, h) = (width as Real, self.camera.height() as Real);
+        let rotation = self.eye.rotation;
+        let first = rotation * Vector::new((0.5 - w / 2.0) / f, (0.5 - h / 2.0) / f, 1.0);
+        let (across, down) = (
+            rotation * Vector::new(1.0 / f, 0.0, 0.0),
+            rotation * Vector::new(0.0, 1.0 / f, 0.0),
+        );
         for dy in 0..rows {
             let row = band.row + dy;
+            let row_start = first + down * row as Real;
             for column in 0..width {
                 let candidates = &self.tiles[ty * tiles_x + column / TILE];
-                let direction = self.eye.rotation * self.camera.pixel_direction(column, row);
-                let ray = Ray::new(self.eye.translation, direction);
-                // `direction` has unit depth, so a time of impact is the depth itself.
+                let ray = Ray::new(self.eye.translation, row_start + across * column as Real);
+                // The direction has unit depth, so a time of impact is the depth itself.
                 let mut best: Option<(Real, Vector, usize)> = None;
                 let mut reach = far;
                 for &index in candidates {
@@ -370,16 +415,10 @@ impl Pass<'_> {
                     if v.near >= reach && !self.exhaustive {
                         break;
                     }
-                    let shape = &self.shapes.parts[v.part].shape;
-                    let hit = match shape.as_cylinder() {
-                        Some(cylinder) => cylinder::cast(cylinder, &v.pose, &ray, reach),
-                        None => shape
-                            .cast_ray_and_get_normal(&v.pose, &ray, reach, true)
-                            .map(|hit| (hit.time_of_impact, hit.normal)),
-                    };
+                    let part = &self.shapes.parts[v.part];
                     // Nearer than `near` (the eye inside the shape, or in front of the image
                     // plane) is clipped, as a rasterizer clips it.
-                    if let Some((t, normal)) = hit
+                    if let Some((t, normal)) = cast(part, v, &ray, reach)
                         && t >= near
                         && t < reach
                     {
@@ -427,45 +466,60 @@ impl Pass<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tabletop_physics::PhysicsConfig;
+    use tabletop_physics::{PhysicsConfig, ToolConfig};
 
-    /// Culling changes no pixel: every camera's frame equals the one cast against every shape.
-    #[test]
-    fn culled_frames_equal_exhaustive_ones() {
-        let model = ArmModel::builtin();
-        let mut world = World::new(&PhysicsConfig::default(), 3, 2, &model, 4, 0).unwrap();
-        world.attach(tabletop_physics::Object::Sponge);
-        let mut renderer = Renderer::new(&world, &model).unwrap();
+    /// Every camera's frame of `world` equals the one cast against every shape in view, and
+    /// sees several things.
+    fn culling_changes_nothing(world: &World, model: &ArmModel) {
+        let mut renderer = Renderer::new(world, model).unwrap();
         for camera in 0..renderer.cameras().len() {
             let mut culled = Frame::default();
             let mut reference = Frame::default();
-            renderer.render_with(&world, camera, Images::ALL, &mut culled, false);
-            renderer.render_with(&world, camera, Images::ALL, &mut reference, true);
-            let differ: Vec<(usize, u16, u16, f32, f32)> = (0..culled.depth.len())
+            renderer.render_with(world, camera, Images::ALL, &mut culled, false);
+            renderer.render_with(world, camera, Images::ALL, &mut reference, true);
+            let differ = (0..culled.depth.len())
                 .filter(|&p| {
                     culled.depth[p] != reference.depth[p]
                         || culled.segmentation[p] != reference.segmentation[p]
                 })
-                .map(|p| {
-                    (
-                        p,
-                        culled.segmentation[p],
-                        reference.segmentation[p],
-                        culled.depth[p],
-                        reference.depth[p],
-                    )
-                })
-                .collect();
-            assert!(
-                differ.is_empty(),
-                "camera {camera}: {} pixels differ: {:?}",
-                differ.len(),
-                &differ[..differ.len().min(10)]
-            );
+                .count();
+            assert_eq!(differ, 0, "camera {camera}: {differ} pixels differ");
             assert!(culled == reference, "camera {camera}");
             let seen: std::collections::BTreeSet<u16> =
                 culled.segmentation.iter().copied().collect();
             assert!(seen.len() >= 4, "camera {camera} sees only {seen:?}");
         }
+    }
+
+    #[test]
+    fn culled_frames_equal_exhaustive_ones() {
+        let model = ArmModel::builtin();
+        let mut world = World::new(&PhysicsConfig::default(), 3, 2, &model, 4, 0).unwrap();
+        world.attach(tabletop_physics::Object::Sponge);
+        culling_changes_nothing(&world, &model);
+    }
+
+    /// The same with the Panda's meshes, which parry casts through their trees.
+    #[test]
+    fn culled_frames_equal_exhaustive_ones_with_meshes() {
+        let mut physics = PhysicsConfig::default();
+        physics.arm.urdf = Some("../../urdf/franka_panda/panda.urdf".into());
+        // Worked out for the Panda, as its scenes have them.
+        physics.arm.ready_pose.clear();
+        physics.arm.posture.clear();
+        physics.arm.tool = Some(ToolConfig {
+            flange: "panda_hand".into(),
+            ..ToolConfig::default()
+        });
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let grid = tabletop_grid::Grid::new(3, 1).unwrap();
+        let builder =
+            tabletop_robot::WorldBuilder::new(dir, &physics, &Default::default(), grid).unwrap();
+        let state = tabletop_grid::Scene::paper(3, 1).unwrap().initial_state(0);
+        let (world, _) = builder.build(&state).unwrap();
+        culling_changes_nothing(&world, &builder.model);
+        let renderer = Renderer::new(&world, &builder.model).unwrap();
+        let wrist = renderer.camera("wrist").unwrap();
+        assert_eq!(renderer.cameras()[wrist].link(), Some("panda_hand"));
     }
 }

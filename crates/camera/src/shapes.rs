@@ -8,6 +8,7 @@ use std::path::Path;
 
 use rapier3d::geometry::{MeshConverter, SharedShape};
 use rapier3d::math::{Pose, Rotation, Vector};
+use rapier3d::parry::shape::{Cuboid, Cylinder};
 use tabletop_physics::rapier_urdf::urdf_rs::Geometry;
 use tabletop_physics::{ArmModel, Object, World};
 
@@ -24,16 +25,50 @@ pub(crate) enum Carrier {
     Object(Object),
 }
 
+/// A shape whose rays are cast in closed form ([`crate::closed_form`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Closed {
+    Cylinder(Cylinder),
+    Cuboid(Cuboid),
+}
+
 /// One shape: where it sits on its carrier, how it looks, what it is.
 #[derive(Clone)]
 pub(crate) struct Part {
     pub carrier: Carrier,
     pub local: Pose,
     pub shape: SharedShape,
+    /// The shape again, when it has a closed-form cast.
+    pub closed: Option<Closed>,
     pub color: [u8; 3],
     pub segment: u16,
     /// The table box, whose top face shows the dirt.
     pub table_top: bool,
+}
+
+impl Part {
+    fn new(
+        carrier: Carrier,
+        local: Pose,
+        shape: SharedShape,
+        color: [u8; 3],
+        segment: u16,
+    ) -> Part {
+        let closed = match (shape.as_cylinder(), shape.as_cuboid()) {
+            (Some(c), _) => Some(Closed::Cylinder(*c)),
+            (_, Some(c)) => Some(Closed::Cuboid(*c)),
+            _ => None,
+        };
+        Part {
+            carrier,
+            local,
+            shape,
+            closed,
+            color,
+            segment,
+            table_top: false,
+        }
+    }
 }
 
 /// Segmentation ids of the parts that are not links; the links follow, in the order of
@@ -71,32 +106,32 @@ impl Shapes {
         );
         let mut parts = vec![
             Part {
-                carrier: Carrier::Fixed,
-                local: table,
-                shape: SharedShape::cuboid(hx, hy, config.table.thickness / 2.0),
-                color: TABLE_COLOR,
-                segment: TABLE,
                 table_top: true,
+                ..Part::new(
+                    Carrier::Fixed,
+                    table,
+                    SharedShape::cuboid(hx, hy, config.table.thickness / 2.0),
+                    TABLE_COLOR,
+                    TABLE,
+                )
             },
-            Part {
-                carrier: Carrier::Object(Object::Cup),
-                local: Pose::from_rotation(y_to_z()),
-                shape: SharedShape::cylinder(config.cup.height / 2.0, config.cup.radius),
-                color: CUP_COLOR,
-                segment: CUP,
-                table_top: false,
-            },
-            Part {
-                carrier: Carrier::Object(Object::Sponge),
-                local: Pose::IDENTITY,
-                shape: {
+            Part::new(
+                Carrier::Object(Object::Cup),
+                Pose::from_rotation(y_to_z()),
+                SharedShape::cylinder(config.cup.height / 2.0, config.cup.radius),
+                CUP_COLOR,
+                CUP,
+            ),
+            Part::new(
+                Carrier::Object(Object::Sponge),
+                Pose::IDENTITY,
+                {
                     let [sx, sy, sz] = config.sponge.size;
                     SharedShape::cuboid(sx / 2.0, sy / 2.0, sz / 2.0)
                 },
-                color: SPONGE_COLOR,
-                segment: SPONGE,
-                table_top: false,
-            },
+                SPONGE_COLOR,
+                SPONGE,
+            ),
         ];
         let mut segments: Vec<String> = ["background", "table", "cup", "sponge"]
             .map(String::from)
@@ -111,14 +146,13 @@ impl Shapes {
             };
             for drawn in look::link_shapes(model, link) {
                 for (offset, shape, color) in parry_shapes(drawn.geometry, &model.source_name)? {
-                    parts.push(Part {
-                        carrier: Carrier::Link(index),
-                        local: drawn.origin * offset,
+                    parts.push(Part::new(
+                        Carrier::Link(index),
+                        drawn.origin * offset,
                         shape,
-                        color: color.unwrap_or(drawn.color),
+                        color.unwrap_or(drawn.color),
                         segment,
-                        table_top: false,
-                    });
+                    ));
                 }
             }
         }

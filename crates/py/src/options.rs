@@ -24,14 +24,15 @@ pub fn observation(observation: &str, physics: bool) -> PyResult<Observation> {
         "cameras" => Err(PyValueError::new_err(
             "observation `cameras` needs the physics backend (PhysicsEnv, PhysicsVectorEnv): the grid has no world to see",
         )),
-        other => Err(PyValueError::new_err(format!(
-            "observation `{other}` is unknown: expected discrete (the state code), features (the decoded state as flags){}",
-            if physics {
-                " or cameras (camera images beside both)"
-            } else {
-                ""
-            }
-        ))),
+        other => Err(PyValueError::new_err(if physics {
+            format!(
+                "observation `{other}` is unknown: expected discrete (the state code), features (the decoded state as flags) or cameras (camera images beside both)"
+            )
+        } else {
+            format!(
+                "observation `{other}` is unknown: expected discrete (the state code) or features (the decoded state as flags)"
+            )
+        })),
     }
 }
 

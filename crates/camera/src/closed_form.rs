@@ -1,28 +1,23 @@
-//! A ray against a cylinder in closed form. parry casts rays on cylinders by GJK (iterative, a
-//! few hundred nanoseconds, stopping within a tolerance of the surface); the shipped arm is
-//! nine cylinders, so its pixels went to GJK. This is the exact solution of the quadratic for
-//! the side and the plane of each cap, on parry's own `Cylinder` (along y), with parry's
-//! `solid` convention: a ray starting inside hits at 0.
+//! Rays against the two shapes most pixels meet, in closed form: cylinders (the shipped arm's
+//! links, the cup) and boxes (the table, the sponge). parry casts rays on a cylinder by GJK
+//! (iterative, a few hundred nanoseconds, stopping within a tolerance of the surface that
+//! reaches millimetres at a rim) and on a box through its general segment clipper; these are
+//! the exact solutions, on parry's own shapes and with its `solid` convention (a ray starting
+//! inside hits at 0). Rays come in the shape's own frame.
 
-use rapier3d::math::{Pose, Real, Vector};
+use rapier3d::math::{Real, Vector};
 use rapier3d::parry::query::Ray;
-use rapier3d::parry::shape::Cylinder;
+use rapier3d::parry::shape::{Cuboid, Cylinder};
 
-/// Where `ray` (in the world) enters `cylinder` at `pose`, no farther than `max`: the time of
-/// impact along the ray and the outward normal there, in the world.
-pub(crate) fn cast(
-    cylinder: &Cylinder,
-    pose: &Pose,
-    ray: &Ray,
-    max: Real,
-) -> Option<(Real, Vector)> {
-    let o = pose.inverse_transform_point(ray.origin);
-    let d = pose.rotation.inverse() * ray.dir;
+/// Where `ray` enters `cylinder` (along y), no farther than `max`: the time of impact and the
+/// outward normal there.
+pub(crate) fn cylinder(cylinder: &Cylinder, ray: &Ray, max: Real) -> Option<(Real, Vector)> {
+    let (o, d) = (ray.origin, ray.dir);
     let (h, r) = (cylinder.half_height, cylinder.radius);
     let radial = o.x * o.x + o.z * o.z - r * r;
     let in_slab = o.y.abs() <= h;
     if radial <= 0.0 && in_slab {
-        return Some((0.0, pose.rotation * Vector::Y));
+        return Some((0.0, Vector::Y));
     }
     let mut best: Option<(Real, Vector)> = None;
     // The side, entered from outside the infinite cylinder while moving towards its axis.
@@ -33,8 +28,7 @@ pub(crate) fn cast(
         if disc >= 0.0 {
             let t = (-b - disc.sqrt()) / a;
             if t <= max && (o.y + t * d.y).abs() <= h {
-                let n = Vector::new(o.x + t * d.x, 0.0, o.z + t * d.z) / r;
-                best = Some((t, n));
+                best = Some((t, Vector::new(o.x + t * d.x, 0.0, o.z + t * d.z) / r));
             }
         }
     }
@@ -53,13 +47,53 @@ pub(crate) fn cast(
             }
         }
     }
-    best.map(|(t, n)| (t, pose.rotation * n))
+    best
+}
+
+/// Where `ray` enters `cuboid` (centred, axis-aligned), no farther than `max`: the slabs'
+/// latest entry, if it comes before their earliest exit.
+pub(crate) fn cuboid(cuboid: &Cuboid, ray: &Ray, max: Real) -> Option<(Real, Vector)> {
+    let (o, d, h) = (ray.origin, ray.dir, cuboid.half_extents);
+    let (mut enter, mut exit, mut axis) = (Real::NEG_INFINITY, max, 0usize);
+    for i in 0..3 {
+        let (oi, di, hi) = (o[i], d[i], h[i]);
+        if di == 0.0 {
+            if oi.abs() > hi {
+                return None;
+            }
+            continue;
+        }
+        let (a, b) = ((-hi - oi) / di, (hi - oi) / di);
+        let (near, far) = if a < b { (a, b) } else { (b, a) };
+        if near > enter {
+            (enter, axis) = (near, i);
+        }
+        exit = exit.min(far);
+    }
+    if enter > exit || exit < 0.0 {
+        return None;
+    }
+    if enter <= 0.0 {
+        return Some((0.0, Vector::Z));
+    }
+    let mut normal = Vector::ZERO;
+    normal[axis] = -d[axis].signum();
+    Some((enter, normal))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rapier3d::math::Rotation;
+    use rapier3d::math::{Pose, Rotation};
+
+    /// The closed form on a posed cylinder, in the world.
+    fn world_cast(shape: &Cylinder, pose: &Pose, ray: &Ray, max: Real) -> Option<(Real, Vector)> {
+        let local = Ray::new(
+            pose.inverse_transform_point(ray.origin),
+            pose.rotation.inverse() * ray.dir,
+        );
+        cylinder(shape, &local, max).map(|(t, n)| (t, pose.rotation * n))
+    }
 
     const H: Real = 0.2;
     const R: Real = 0.05;
@@ -117,7 +151,10 @@ mod tests {
             let aim = pose.translation + Vector::new(next(), next(), next()) * 0.12;
             let ray = Ray::new(origin, (aim - origin) * (0.5 + next().abs()));
             let max = 2.0;
-            match (cast(&cylinder, &pose, &ray, max), marched(&pose, &ray, max)) {
+            match (
+                world_cast(&cylinder, &pose, &ray, max),
+                marched(&pose, &ray, max),
+            ) {
                 (Some((t, n)), Some(reference)) => {
                     hits += 1;
                     assert!(
@@ -150,5 +187,48 @@ mod tests {
             }
         }
         assert!(hits > 300 && misses > 300, "{hits} hits, {misses} misses");
+    }
+}
+
+#[cfg(test)]
+mod cuboid_tests {
+    use super::*;
+    use rapier3d::parry::query::RayCast;
+
+    /// Against parry's cast on boxes (exact, by clipping): the same hits, times and normals.
+    #[test]
+    fn boxes_agree_with_parry() {
+        let shape = Cuboid::new(Vector::new(0.2, 0.05, 0.1));
+        let mut state = 987u32;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state as Real / u32::MAX as Real * 2.0 - 1.0
+        };
+        let (mut hits, mut misses) = (0, 0);
+        for _ in 0..20_000 {
+            let origin = Vector::new(next(), next(), next()) * 0.5;
+            let aim = Vector::new(next(), next(), next()) * 0.25;
+            let ray = Ray::new(origin, (aim - origin) * (0.5 + next().abs()));
+            let ours = cuboid(&shape, &ray, 3.0);
+            let parry = shape.cast_local_ray_and_get_normal(&ray, 3.0, true);
+            match (ours, parry) {
+                (Some((t, n)), Some(hit)) => {
+                    hits += 1;
+                    assert!(
+                        (t - hit.time_of_impact).abs() < 1e-5,
+                        "{t} vs {}",
+                        hit.time_of_impact
+                    );
+                    if t > 0.0 {
+                        assert_eq!(n, hit.normal);
+                    }
+                }
+                (None, None) => misses += 1,
+                (a, b) => panic!("{a:?} vs {b:?} for {ray:?}"),
+            }
+        }
+        assert!(hits > 2000 && misses > 2000, "{hits} hits, {misses} misses");
     }
 }
