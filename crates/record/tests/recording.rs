@@ -8,6 +8,7 @@ use std::path::Path;
 
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
+use tabletop_camera::{Images, Renderer};
 use tabletop_grid::{Action, Env, Grid, Scene};
 use tabletop_physics::{Object, Pose};
 use tabletop_record::{CLEAN_COLOR, DIRTY_COLOR, GridStepLog, Recorder};
@@ -29,9 +30,23 @@ fn chunks(path: &Path) -> Vec<Chunk> {
 /// Plays `plan` in physics on the 3x1 paper scene, recording to `path` when given; returns the
 /// objects' final poses, the recorder's frame count and the simulated time recorded.
 fn play(plan: &[Action], path: Option<&Path>) -> (Vec<Pose>, u64, f64) {
+    play_with(plan, path, false)
+}
+
+/// [`play`], the scene's cameras recorded too when `cameras`.
+fn play_with(plan: &[Action], path: Option<&Path>, cameras: bool) -> (Vec<Pose>, u64, f64) {
     let scene = Scene::paper(3, 1).unwrap();
-    let mut env = PhysicsEnv::new(WorldBuilder::builtin(scene.grid), scene, 100).unwrap();
-    let recorder = path.map(|p| Recorder::save(p, RATE).unwrap());
+    let builder = WorldBuilder::builtin(scene.grid);
+    let mut env = PhysicsEnv::new(builder.clone(), scene, 100).unwrap();
+    let recorder = path.map(|p| {
+        let recorder = Recorder::save(p, RATE).unwrap();
+        if !cameras {
+            return recorder;
+        }
+        let (world, _) = builder.build(&scene.initial_state(0)).unwrap();
+        let renderer = Renderer::new(&world, &builder.model).unwrap();
+        recorder.with_cameras(renderer, Images::ALL).unwrap()
+    });
     if let Some(r) = &recorder {
         let hooks = r.clone();
         env.set_hooks(Some(Box::new(move || hooks.frame_hook())));
@@ -204,6 +219,40 @@ fn recording_changes_nothing_in_the_simulation() {
     let (without, _, t2) = play(&plan, None);
     assert_eq!(format!("{with:?}"), format!("{without:?}"));
     assert_eq!(t1, t2);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// Each camera's pose follows every frame (its frustum in the 3D view) and its three images
+/// come at the episode's start and at each grid step; the simulation is the same as without.
+#[test]
+fn a_recording_with_cameras_holds_their_poses_and_images_at_each_step() {
+    let dir = tempfile_dir();
+    let path = dir.join("cameras.rrd");
+    let plan = [Action::PickUp, Action::Clean, Action::GoRight];
+    let (with, frames, _) = play_with(&plan, Some(&path), true);
+    let (without, _, _) = play(&plan, None);
+    assert_eq!(format!("{with:?}"), format!("{without:?}"));
+    let chunks = chunks(&path);
+    let entities = by_entity(&chunks);
+    let rows = |entity: &str| -> usize {
+        entities
+            .get(entity)
+            .unwrap_or_else(|| panic!("{entity} missing"))
+            .iter()
+            .map(|c| c.num_rows())
+            .sum()
+    };
+    for camera in ["front", "wrist"] {
+        let path = format!("/world/cameras/{camera}");
+        // The pinhole (static) and one pose per frame.
+        assert_eq!(rows(&path) as u64, frames + 1, "{path}");
+        // The images at the start and at each step; the segmentation's names and colours
+        // (its annotation context, static) beside them.
+        for (image, extra) in [("rgb", 0), ("depth", 0), ("segmentation", 1)] {
+            let expected = plan.len() + 1 + extra;
+            assert_eq!(rows(&format!("{path}/{image}")), expected, "{path}/{image}");
+        }
+    }
     std::fs::remove_dir_all(dir).unwrap();
 }
 
