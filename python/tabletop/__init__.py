@@ -12,7 +12,7 @@ Scenarios* (Ye et al., 2024) as Gymnasium environments over the project's Rust c
 - ``tabletop.train(...)``: the project's SARSA learner, as ``tabletop train`` runs it.
 """
 
-from tabletop._core import ACTION_NAMES, VERSION as __version__
+from tabletop._core import ACTION_NAMES, VERSION as __version__, camera_configs
 from tabletop.envs import GridEnv, PhysicsEnv
 from tabletop.registration import ids, register_envs
 from tabletop.training import TrainResult, train
@@ -27,6 +27,7 @@ __all__ = [
     "PhysicsEnv",
     "PhysicsVectorEnv",
     "TrainResult",
+    "camera_configs",
     "ids",
     "train",
 ]

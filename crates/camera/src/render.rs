@@ -1,9 +1,9 @@
 //! The renderer: one ray per pixel, cast with parry against the shapes that can be under it.
 //!
 //! Every primary ray of a frame starts at one eye, so culling is done once per frame in the
-//! image rather than once per ray in the world: each shape's bounding box is projected into the
-//! image, and each 8×8 tile of pixels keeps the shapes whose projection covers it, nearest
-//! first. A pixel then casts against its tile's few shapes and stops at the first whose box
+//! image rather than once per ray in the world: the corners of each shape's own bounding box
+//! are projected into the image, and each 8×8 tile of pixels keeps the shapes whose projection
+//! covers it, nearest first. A pixel then casts against its tile's few shapes and stops at the first whose box
 //! lies behind what it has already hit. Pixels are independent, so a frame is the same bytes
 //! on any number of threads.
 
@@ -75,14 +75,9 @@ impl Renderer {
         } else {
             (declared.clone(), "physics.camera")
         };
-        let cameras = configs
-            .iter()
-            .enumerate()
-            .map(|(i, c)| Camera::new(c, &format!("{prefix}[{i}]"), &shapes.links))
-            .collect::<Result<_, _>>()?;
         Ok(Renderer {
+            cameras: resolve(&configs, prefix, &shapes.links)?,
             shapes: Arc::new(shapes),
-            cameras,
             pool: None,
             scratch: Scratch::default(),
         })
@@ -90,13 +85,8 @@ impl Renderer {
 
     /// The same shapes seen by other cameras (`cameras` checked as a scene's would be).
     pub fn with_cameras(&self, cameras: &[CameraConfig]) -> Result<Renderer, CameraError> {
-        let cameras = cameras
-            .iter()
-            .enumerate()
-            .map(|(i, c)| Camera::new(c, &format!("camera[{i}]"), &self.shapes.links))
-            .collect::<Result<_, _>>()?;
         Ok(Renderer {
-            cameras,
+            cameras: resolve(cameras, "camera", &self.shapes.links)?,
             ..self.clone()
         })
     }
@@ -221,6 +211,19 @@ impl Renderer {
             }),
         }
     }
+}
+
+/// `configs` as cameras on an arm whose links are `links`; `prefix` names them in messages.
+fn resolve(
+    configs: &[CameraConfig],
+    prefix: &str,
+    links: &[String],
+) -> Result<Vec<Camera>, CameraError> {
+    configs
+        .iter()
+        .enumerate()
+        .map(|(i, c)| Camera::new(c, &format!("{prefix}[{i}]"), links))
+        .collect()
 }
 
 /// Finds the shapes in view, nearest first, and the tiles each covers.

@@ -187,12 +187,13 @@ impl Shapes {
     }
 }
 
+/// A shape of a URDF geometry: its pose in the geometry's frame, the shape, and the colour its
+/// mesh file's material gives, if any.
+type MeshPart = (Pose, SharedShape, Option<[u8; 3]>);
+
 /// A URDF geometry as parry shapes, each with its pose in the geometry's frame and, for a mesh
 /// whose file gives one, its material's colour. A mesh file holds one shape per material.
-fn parry_shapes(
-    geometry: &Geometry,
-    source_name: &str,
-) -> Result<Vec<(Pose, SharedShape, Option<[u8; 3]>)>, CameraError> {
+fn parry_shapes(geometry: &Geometry, source_name: &str) -> Result<Vec<MeshPart>, CameraError> {
     let one = |pose: Pose, shape: SharedShape| Ok(vec![(pose, shape, None)]);
     match geometry {
         Geometry::Box { size } => {

@@ -191,7 +191,8 @@ mod tests {
     fn bad_numbers_are_named() {
         let mut base = camera();
         base.up = [1.0, 0.0, 0.0];
-        let cases: [(fn(&mut CameraConfig), &str); 7] = [
+        type Change = fn(&mut CameraConfig);
+        let cases: [(Change, &str); 7] = [
             (|c| c.width = 0, "width = 0: expected pixels in [1, 2048]"),
             (|c| c.height = 5000, "height = 5000"),
             (

@@ -57,6 +57,43 @@ pub fn shipped_scenes() -> (Vec<&'static str>, Vec<&'static str>) {
     )
 }
 
+/// The cameras a scene's physics backend has (its `[[physics.camera]]`, or the default pair),
+/// each as the fields of a `[[physics.camera]]` table: to copy into a scene file and change.
+#[pyfunction]
+pub fn camera_configs<'py>(py: Python<'py>, scene: &str) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let loaded = load_scene(scene).map_err(to_py)?;
+    let builder = loaded.physics().map_err(to_py)?;
+    let renderer = py
+        .detach(|| {
+            let (world, _) = builder
+                .build(&loaded.scene.initial_state(0))
+                .map_err(|e| e.to_string())?;
+            tabletop_camera::Renderer::new(&world, &builder.model).map_err(|e| e.to_string())
+        })
+        .map_err(|e| PyValueError::new_err(format!("scene {}: {e}", loaded.source)))?;
+    renderer
+        .cameras()
+        .iter()
+        .map(|camera| {
+            let c = camera.config();
+            let d = PyDict::new(py);
+            d.set_item("name", &c.name)?;
+            d.set_item("width", c.width)?;
+            d.set_item("height", c.height)?;
+            d.set_item("fov_degrees", c.fov_degrees)?;
+            d.set_item("near", c.near)?;
+            d.set_item("far", c.far)?;
+            if let Some(link) = &c.link {
+                d.set_item("link", link)?;
+            }
+            d.set_item("eye", c.eye.to_vec())?;
+            d.set_item("target", c.target.to_vec())?;
+            d.set_item("up", c.up.to_vec())?;
+            Ok(d)
+        })
+        .collect()
+}
+
 /// `((width, height, states, actions, features), source)` of a scene, without building a
 /// backend.
 #[pyfunction]
@@ -652,9 +689,9 @@ impl Core {
                     .decode(self.state)
                     .map_err(|e| PyValueError::new_err(e.to_string()))?;
                 py.detach(|| {
-                    let (world, _) = builder.build(&state)?;
+                    let (world, _) = builder.build(&state).map_err(|e| e.to_string())?;
                     rig.render_shown(&world);
-                    Ok::<_, tabletop_robot::BuildError>(())
+                    Ok::<_, String>(())
                 })
                 .map_err(|e| PyValueError::new_err(format!("render: {e}")))?;
             }

@@ -24,6 +24,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sweep::SweepCore>()?;
     m.add_function(wrap_pyfunction!(core::shipped_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(core::scene_info, m)?)?;
+    m.add_function(wrap_pyfunction!(core::camera_configs, m)?)?;
     m.add_function(wrap_pyfunction!(core::time_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(train::train, m)?)?;
     m.add(

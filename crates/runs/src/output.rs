@@ -174,6 +174,14 @@ impl OutputLock {
                         return Err(e).with_context(|| format!("cannot write {}", path.display()));
                     }
                     remove_stale_temps(dir, None);
+                    if target == dir {
+                        // A folder's lock covers its subfolders too (a sweep's `runs/`).
+                        for sub in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+                            if sub.file_type().is_ok_and(|t| t.is_dir()) {
+                                remove_stale_temps(&sub.path(), None);
+                            }
+                        }
+                    }
                     return Ok(OutputLock { path });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
