@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
-use tabletop_camera::{Images, Renderer};
+use tabletop_camera::Images;
 use tabletop_grid::Env;
 use tabletop_record::{GridStepLog, Recorder};
 use tabletop_robot::PhysicsEnv;
@@ -81,12 +81,7 @@ pub fn run(args: RecordArgs) -> Result<()> {
         _ => Recorder::spawn(args.rate),
     }?;
     let recorder = if args.cameras {
-        // Any world of the scene serves to set the cameras up: they render every episode's.
-        let (world, _) = builder
-            .build(&loaded.scene.initial_state(args.seed))
-            .map_err(|e| anyhow!("scene {}: {e}", loaded.source))?;
-        let renderer = Renderer::new(&world, &builder.model)
-            .map_err(|e| anyhow!("scene {}: {e}", loaded.source))?;
+        let renderer = loaded.renderer(&builder)?;
         recorder.with_cameras(renderer, Images::ALL)?
     } else {
         recorder

@@ -93,11 +93,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let loaded = scene_file::load(&args.scene)?;
     let builder = loaded.physics()?;
     let scene_error = |e: &dyn std::fmt::Display| anyhow!("scene {}: {e}", loaded.source);
-    let (world, _) = builder
-        .build(&loaded.scene.initial_state(args.seed))
-        .map_err(|e| scene_error(&e))?;
-    let mut renderer = Renderer::new(&world, &builder.model)
-        .and_then(|r| r.with_threads(args.threads as usize))
+    let mut renderer = loaded
+        .renderer(&builder)?
+        .with_threads(args.threads as usize)
         .map_err(|e| scene_error(&e))?;
     let cameras: Vec<usize> = if args.camera.is_empty() {
         (0..renderer.cameras().len()).collect()

@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
-use tabletop_camera::{Images, Renderer};
+use tabletop_camera::Images;
 use tabletop_learn::EpisodeRecord;
 use tabletop_runs::config::RunConfig;
 use tabletop_runs::train::TrainingRun;
@@ -104,10 +104,9 @@ impl Curves {
             Some(run) => {
                 let scene = &run.scene;
                 let builder = scene.physics()?;
+                let renderer = scene.renderer(&builder)?;
                 let (world, _) = builder
                     .build(&scene.scene.initial_state(run.spec.seed))
-                    .map_err(|e| anyhow!("scene {}: {e}", scene.source))?;
-                let renderer = Renderer::new(&world, &builder.model)
                     .map_err(|e| anyhow!("scene {}: {e}", scene.source))?;
                 let recorder = tabletop_record::Recorder::save(file.temp(), 30.0)
                     .map_err(|e| failed(&e))?

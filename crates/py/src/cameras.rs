@@ -7,7 +7,20 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tabletop_camera::{Frame, Images, Renderer};
-use tabletop_physics::{ArmModel, World};
+use tabletop_physics::World;
+use tabletop_robot::WorldBuilder;
+use tabletop_runs::LoadedScene;
+
+use crate::errors::to_py;
+
+/// The renderer of `scene`'s cameras ([`LoadedScene::renderer`]), set up without the GIL.
+pub fn scene_renderer(
+    py: Python<'_>,
+    scene: &LoadedScene,
+    builder: &WorldBuilder,
+) -> PyResult<Renderer> {
+    py.detach(|| scene.renderer(builder)).map_err(to_py)
+}
 
 /// `(name, width, height, far, segments)` of an observed camera: what its spaces are built
 /// from.
@@ -30,17 +43,15 @@ impl CameraRig {
     /// `cameras`: the observed cameras by name (all of the scene's when None); `images`: the
     /// images each gives; `render_camera`: the one `render()` shows (the first observed).
     pub fn new(
-        world: &World,
-        model: &ArmModel,
+        renderer: Renderer,
         cameras: Option<Vec<String>>,
         images: &[String],
         render_camera: Option<&str>,
         threads: usize,
     ) -> PyResult<CameraRig> {
-        let value_error = |e: &dyn std::fmt::Display| PyValueError::new_err(e.to_string());
-        let renderer = Renderer::new(world, model)
-            .and_then(|r| r.with_threads(threads))
-            .map_err(|e| value_error(&e))?;
+        let renderer = renderer
+            .with_threads(threads)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
         let images = Images::parse(images.iter().map(String::as_str))
             .map_err(|e| PyValueError::new_err(format!("images: {e}")))?;
         if !images.any() {

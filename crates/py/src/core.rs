@@ -20,7 +20,7 @@ use tabletop_runs::{AnyEnv, BACKENDS};
 
 use tabletop_robot::{PhysicsEnv, WorldBuilder};
 
-use crate::cameras::{CameraRig, CameraSpec};
+use crate::cameras::{CameraRig, CameraSpec, scene_renderer};
 use crate::errors::{reset_needed, to_py};
 use crate::exclusive::Exclusive;
 use crate::options::{self, Observation, Table};
@@ -63,14 +63,7 @@ pub fn shipped_scenes() -> (Vec<&'static str>, Vec<&'static str>) {
 pub fn camera_configs<'py>(py: Python<'py>, scene: &str) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let loaded = load_scene(scene).map_err(to_py)?;
     let builder = loaded.physics().map_err(to_py)?;
-    let renderer = py
-        .detach(|| {
-            let (world, _) = builder
-                .build(&loaded.scene.initial_state(0))
-                .map_err(|e| e.to_string())?;
-            tabletop_camera::Renderer::new(&world, &builder.model).map_err(|e| e.to_string())
-        })
-        .map_err(|e| PyValueError::new_err(format!("scene {}: {e}", loaded.source)))?;
+    let renderer = scene_renderer(py, &loaded, &builder)?;
     renderer
         .cameras()
         .iter()
@@ -410,20 +403,8 @@ impl Core {
         let wants_cameras = observation == Observation::Cameras || rgb_array;
         let (camera_rig, grid_worlds) = if wants_cameras {
             let builder = loaded.physics().map_err(to_py)?;
-            let rig = py.detach(|| {
-                let (world, _) = builder
-                    .build(&loaded.scene.initial_state(0))
-                    .map_err(|e| anyhow::anyhow!("scene {}: {e}", loaded.source))?;
-                Ok::<_, anyhow::Error>(CameraRig::new(
-                    &world,
-                    &builder.model,
-                    cameras,
-                    &images,
-                    render_camera,
-                    camera_threads,
-                ))
-            });
-            let rig = rig.map_err(to_py)??;
+            let renderer = scene_renderer(py, &loaded, &builder)?;
+            let rig = CameraRig::new(renderer, cameras, &images, render_camera, camera_threads)?;
             (Some(rig), (!physics).then_some(builder))
         } else {
             if cameras.is_some() || render_camera.is_some() {

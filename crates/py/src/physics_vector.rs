@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use tabletop_grid::{Action, Affordances, Env, Grid, StateCode};
 use tabletop_robot::PhysicsEnv;
 
-use crate::cameras::{CameraRig, CameraSpec};
+use crate::cameras::{CameraRig, CameraSpec, scene_renderer};
 use crate::core::{MaskSpec, Masks, load_scene};
 use crate::errors::{reset_needed, to_py};
 use crate::exclusive::Exclusive;
@@ -201,20 +201,8 @@ impl PhysicsVectorCore {
             MaskSpec::parse(affordances, accuracy, oracle_noise, grid).map_err(to_py)?;
         let builder = loaded.physics().map_err(to_py)?;
         let rig = if observation == Observation::Cameras {
-            let rig = py.detach(|| {
-                let (world, _) = builder
-                    .build(&loaded.scene.initial_state(0))
-                    .map_err(|e| anyhow::anyhow!("scene {}: {e}", loaded.source))?;
-                Ok::<_, anyhow::Error>(CameraRig::new(
-                    &world,
-                    &builder.model,
-                    cameras,
-                    &images,
-                    None,
-                    1,
-                ))
-            });
-            Some(rig.map_err(to_py)??)
+            let renderer = scene_renderer(py, &loaded, &builder)?;
+            Some(CameraRig::new(renderer, cameras, &images, None, 1)?)
         } else {
             if cameras.is_some() {
                 return Err(PyValueError::new_err(

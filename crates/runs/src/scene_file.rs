@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow};
 use serde::{Deserialize, Serialize};
+use tabletop_camera::Renderer;
 use tabletop_grid::{Placement, PlacementKind, Scene, StartSpec, TableSpec};
 use tabletop_physics::PhysicsConfig;
 use tabletop_robot::{RobotConfig, WorldBuilder};
@@ -60,6 +61,16 @@ impl LoadedScene {
             self.scene.grid,
         )
         .map_err(|e| anyhow!("scene {}: {e}", self.source))
+    }
+
+    /// The renderer of the scene's cameras (its `[[physics.camera]]`, or the default pair), set
+    /// up on a world of its start state: it renders every world `builder` builds.
+    pub fn renderer(&self, builder: &WorldBuilder) -> Result<Renderer> {
+        let failed = |e: &dyn std::fmt::Display| anyhow!("scene {}: {e}", self.source);
+        let (world, _) = builder
+            .build(&self.scene.initial_state(0))
+            .map_err(|e| failed(&e))?;
+        Renderer::new(&world, &builder.model).map_err(|e| failed(&e))
     }
 
     /// `3x1`.
