@@ -85,6 +85,7 @@ pub(crate) fn cuboid(cuboid: &Cuboid, ray: &Ray, max: Real) -> Option<(Real, Vec
 mod tests {
     use super::*;
     use rapier3d::math::{Pose, Rotation};
+    use rapier3d::parry::query::RayCast;
 
     /// The closed form on a posed cylinder, in the world.
     fn world_cast(shape: &Cylinder, pose: &Pose, ray: &Ray, max: Real) -> Option<(Real, Vector)> {
@@ -138,13 +139,7 @@ mod tests {
             Vector::new(0.3, -0.1, 0.2),
             Rotation::from_euler(rapier3d::glamx::EulerRot::ZYX, 0.4, -0.7, 1.1),
         );
-        let mut state = 12345u32;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            state as Real / u32::MAX as Real * 2.0 - 1.0
-        };
+        let mut next = uniform(12345);
         let (mut hits, mut misses) = (0, 0);
         for _ in 0..3000 {
             let origin = pose.translation + Vector::new(next(), next(), next()) * 0.5;
@@ -188,24 +183,12 @@ mod tests {
         }
         assert!(hits > 300 && misses > 300, "{hits} hits, {misses} misses");
     }
-}
-
-#[cfg(test)]
-mod cuboid_tests {
-    use super::*;
-    use rapier3d::parry::query::RayCast;
 
     /// Against parry's cast on boxes (exact, by clipping): the same hits, times and normals.
     #[test]
     fn boxes_agree_with_parry() {
         let shape = Cuboid::new(Vector::new(0.2, 0.05, 0.1));
-        let mut state = 987u32;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            state as Real / u32::MAX as Real * 2.0 - 1.0
-        };
+        let mut next = uniform(987);
         let (mut hits, mut misses) = (0, 0);
         for _ in 0..20_000 {
             let origin = Vector::new(next(), next(), next()) * 0.5;
@@ -230,5 +213,15 @@ mod cuboid_tests {
             }
         }
         assert!(hits > 2000 && misses > 2000, "{hits} hits, {misses} misses");
+    }
+
+    /// Numbers uniform in [-1, 1) from a xorshift stream: the same rays every run.
+    fn uniform(mut state: u32) -> impl FnMut() -> Real {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state as Real / u32::MAX as Real * 2.0 - 1.0
+        }
     }
 }
