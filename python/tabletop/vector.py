@@ -79,8 +79,8 @@ class GridVectorEnv(VectorEnv):
 
     def step(self, actions):
         actions = _int_actions(actions, self.single_action_space.n)
-        obs, rewards, terminated, truncated, masks = self._core.step(actions.reshape(-1))
-        return obs, rewards, terminated, truncated, {"action_mask": masks}
+        obs, rewards, terminated, truncated, masks, costs = self._core.step(actions.reshape(-1))
+        return obs, rewards, terminated, truncated, {"action_mask": masks, "cost": costs}
 
     def action_masks(self) -> np.ndarray:
         return self._core.action_masks()
@@ -177,12 +177,12 @@ class PhysicsVectorEnv(VectorEnv):
 
     def step(self, actions):
         actions = _int_actions(actions, self.single_action_space.n)
-        obs, rewards, terminated, truncated, masks, reset = self._core.step(
+        obs, rewards, terminated, truncated, masks, reset, costs = self._core.step(
             actions.reshape(-1), self._next_seeds
         )
         for i in np.flatnonzero(reset):
             self._next_seeds[i] = int(self._generators[i].integers(_SEED_BOUND))
-        return obs, rewards, terminated, truncated, {"action_mask": masks}
+        return obs, rewards, terminated, truncated, {"action_mask": masks, "cost": costs}
 
     def action_masks(self) -> np.ndarray:
         return self._core.action_masks()

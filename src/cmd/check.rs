@@ -1,5 +1,6 @@
 //! `tabletop check`: physics against the grid rules, action by action.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -9,6 +10,7 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use serde::Serialize;
 use tabletop_grid::State;
+use tabletop_physics::VariationConfig;
 use tabletop_report::Table;
 use tabletop_robot::{Agreement, Trial, trials};
 
@@ -29,6 +31,12 @@ pub struct CheckArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    /// Also sweep the placement offset (0 to just under half a cell) and the cup's fragility
+    /// (0 to 0.5), the rest of the variation as the scene sets it, and write the agreement
+    /// against each to DIR (`agreement-placement.png`, `agreement-fragility.png`,
+    /// `agreement-sweep.json`).
+    #[arg(long)]
+    figures: Option<PathBuf>,
 }
 
 #[derive(Serialize)]
@@ -37,13 +45,20 @@ struct Disagreement {
     action: String,
     expected: String,
     observed: String,
+    /// What decided it physically.
+    reason: String,
 }
 
 #[derive(Serialize)]
 struct CheckReport {
     scene: String,
     states: usize,
+    /// The scene's variation, when it has one: the rules are then no longer ground truth.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    variation: Option<VariationConfig>,
     agreement: Agreement,
+    /// Disagreements by what decided them physically.
+    by_reason: BTreeMap<String, usize>,
     disagreements: Vec<Disagreement>,
 }
 
@@ -70,6 +85,7 @@ fn disagreement(t: &Trial) -> Disagreement {
             Ok(o) => format!("{} → {}", o.effect.name(), describe(&o.state)),
             Err(e) => format!("error: {e}"),
         },
+        reason: t.reason().unwrap_or_default(),
     }
 }
 
@@ -92,23 +108,40 @@ pub fn run(args: CheckArgs) -> Result<()> {
         picked.into_iter().map(|i| all[i]).collect()
     };
     let started = Instant::now();
-    let results = trials(&builder, &states);
+    let results = trials(&builder, &states, args.seed);
     let seconds = started.elapsed().as_secs_f64();
+    let variation = &builder.physics.variation;
+    let disagreements: Vec<Disagreement> = results
+        .iter()
+        .filter(|t| !t.agrees())
+        .map(disagreement)
+        .collect();
+    let mut by_reason = BTreeMap::new();
+    for d in &disagreements {
+        *by_reason.entry(d.reason.clone()).or_insert(0) += 1;
+    }
     let report = CheckReport {
         scene: loaded.source.clone(),
         states: states.len(),
+        variation: (!variation.is_off()).then(|| variation.clone()),
         agreement: Agreement::of(&results),
-        disagreements: results
-            .iter()
-            .filter(|t| !t.agrees())
-            .map(disagreement)
-            .collect(),
+        by_reason,
+        disagreements,
     };
+    if let Some(dir) = &args.figures {
+        crate::cmd::check_sweep::write(dir, &builder, &states, args.seed, &loaded.source)?;
+    }
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
     let a = &report.agreement;
+    if report.variation.is_some() {
+        outln!(
+            "{} varies ([physics.variation]): the rules are not ground truth here, the physics decides every outcome",
+            report.scene
+        );
+    }
     outln!(
         "{}: {} states × {} actions = {} trials in {seconds:.1} s; agreement {}/{} ({:.1}%)",
         report.scene,
@@ -134,11 +167,24 @@ pub fn run(args: CheckArgs) -> Result<()> {
         }
         outln!("\n{}", t.render().trim_end());
     }
+    if !report.by_reason.is_empty() {
+        let mut t = Table::new(["what decided a disagreement", "trials", "share"]);
+        let total = report.disagreements.len();
+        for (reason, count) in &report.by_reason {
+            t.row([
+                reason.clone(),
+                count.to_string(),
+                format!("{:.0}%", 100.0 * *count as f64 / total as f64),
+            ]);
+        }
+        outln!("\n{}", t.render().trim_end());
+    }
     for d in report.disagreements.iter().take(20) {
         outln!(
-            "\ndisagrees: {} from {}\n  rules:   {}\n  physics: {}",
+            "\ndisagrees: {} from {} ({})\n  rules:   {}\n  physics: {}",
             d.action,
             d.state,
+            d.reason,
             d.expected,
             d.observed
         );

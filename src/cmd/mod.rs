@@ -2,6 +2,7 @@ pub mod affordances;
 pub mod bench;
 pub mod bench_camera;
 pub mod check;
+pub mod check_sweep;
 pub mod dataset;
 pub mod eval;
 pub mod record;

@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Args;
+use tabletop_physics::VariationConfig;
 use tabletop_report::RunDigest;
 use tabletop_runs::sweep::{ModelsDir, Sweep, SweepOptions, read_run, write_report, write_run};
 
@@ -46,6 +47,12 @@ pub struct ReproduceArgs {
     /// 10⁵: pick a few sizes and seeds).
     #[arg(long, default_value = "grid", value_parser = crate::backend::BACKENDS)]
     backend: String,
+    /// With --backend physics, a physical world that varies from episode to episode:
+    /// `robosuite` (placements ±3 cm with any heading, masses ±2 %, frictions ±10 %, the arm's
+    /// start ±0.02 rad), `hard` (those, masses ±20 %, fragility ±30 %), or a scene file whose
+    /// `[physics.variation]` to take.
+    #[arg(long)]
+    variation: Option<String>,
     #[command(flatten)]
     sarsa: SarsaArgs,
     /// Learned affordance models compared beside the oracle, comma separated: mlp, transformer,
@@ -98,6 +105,22 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
+/// `--variation`: a preset by name, or the `[physics.variation]` of a scene file.
+fn variation_by_name(name: &str) -> Result<VariationConfig> {
+    if let Some(v) = VariationConfig::preset(name) {
+        return Ok(v);
+    }
+    if name.ends_with(".toml") || std::path::Path::new(name).is_file() {
+        let loaded = crate::scene_file::load(std::path::Path::new(name))
+            .map_err(|e| anyhow::anyhow!("--variation: {e}"))?;
+        return Ok(loaded.file.physics.variation);
+    }
+    anyhow::bail!(
+        "--variation {name}: expected {} or a scene file (.toml) whose [physics.variation] to take",
+        VariationConfig::PRESETS.join(", ")
+    )
+}
+
 pub fn run(args: ReproduceArgs) -> Result<()> {
     let options = SweepOptions {
         sizes: args.sizes.clone(),
@@ -113,6 +136,11 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
         learned_sizes: args.learned_sizes.clone(),
         transformer_sizes: args.transformer_sizes.clone(),
         model_steps: args.model_steps,
+        variation: args
+            .variation
+            .as_deref()
+            .map(variation_by_name)
+            .transpose()?,
     };
     let _lock = tabletop_runs::output::OutputLock::acquire(&args.out)?;
     prepare_dir(&args.out, "report.json", args.force, &[])?;

@@ -46,6 +46,18 @@ impl std::fmt::Display for Breakage {
     }
 }
 
+impl Breakage {
+    /// What broke it, without the figures: `pressed into the table`, `struck by the sponge`…
+    pub fn kind(&self) -> String {
+        match self {
+            Breakage::PressedIntoTable { .. } => "pressed into the table".into(),
+            Breakage::Struck { by, .. } => format!("struck by the {by}"),
+            Breakage::Tipped { .. } => "tipped over".into(),
+            Breakage::LeftTable => "fell off the table".into(),
+        }
+    }
+}
+
 /// Contact-force events on the cup, gathered during a step.
 pub(crate) struct CupContacts {
     pub cup: ColliderHandle,

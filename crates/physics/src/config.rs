@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::{CameraConfig, validate_cameras};
+use crate::variation::VariationConfig;
 
 /// The world's settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -31,6 +32,9 @@ pub struct PhysicsConfig {
     /// flange; see `tabletop-camera`).
     #[serde(rename = "camera", skip_serializing_if = "Vec::is_empty")]
     pub cameras: Vec<CameraConfig>,
+    /// `[physics.variation]`: what varies from episode to episode (default: nothing).
+    #[serde(skip_serializing_if = "VariationConfig::is_off")]
+    pub variation: VariationConfig,
 }
 
 impl Default for PhysicsConfig {
@@ -47,6 +51,7 @@ impl Default for PhysicsConfig {
             breakage: BreakageConfig::default(),
             dirt: DirtConfig::default(),
             cameras: Vec::new(),
+            variation: VariationConfig::default(),
         }
     }
 }
@@ -437,7 +442,38 @@ impl PhysicsConfig {
                 sponge_footprint
             ));
         }
+        self.variation.validate(self.table.cell_size)?;
+        self.check_variation_ends()?;
         validate_cameras(&self.cameras)
+    }
+}
+
+impl PhysicsConfig {
+    /// A world at either end of every varied range must still be valid: a varied mass or
+    /// threshold stays inside its field's range.
+    fn check_variation_ends(&self) -> Result<(), String> {
+        let v = &self.variation;
+        for (end, sign) in [("lower", -1.0), ("upper", 1.0)] {
+            let factor = |range: f32| 1.0 + sign * range;
+            let extreme = crate::variation::Draw {
+                cup_mass: factor(v.mass),
+                sponge_mass: factor(v.mass),
+                cup_friction: factor(v.friction),
+                sponge_friction: factor(v.friction),
+                fragility: factor(v.fragility),
+                ..crate::variation::Draw::none()
+            }
+            .applied_to(self);
+            for (field, value, range) in extreme.ranged() {
+                if !range.accepts(value) {
+                    return Err(format!(
+                        "physics.variation: at its {end} end {field} would be {value:.3}: expected {}",
+                        range.says
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 }
 

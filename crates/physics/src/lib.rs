@@ -12,6 +12,7 @@ mod error;
 mod fold;
 mod layout;
 mod tool;
+mod variation;
 mod world;
 
 pub use arm::{Arm, ArmJoint, ArmModel, BUILTIN_URDF, urdf_pose};
@@ -24,6 +25,7 @@ pub use config::{
 pub use dirt::Dirt;
 pub use error::PhysicsError;
 pub use layout::TableLayout;
+pub use variation::{Draw, VariationConfig};
 pub use world::{Object, StepHook, World};
 
 /// rapier's math types, re-exported so that users need not depend on rapier to read poses.

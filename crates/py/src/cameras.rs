@@ -11,6 +11,8 @@ use tabletop_physics::World;
 use tabletop_robot::WorldBuilder;
 use tabletop_runs::LoadedScene;
 
+use crate::core::load_scene;
+
 use crate::errors::to_py;
 
 /// The renderer of `scene`'s cameras ([`LoadedScene::renderer`]), set up without the GIL.
@@ -164,4 +166,34 @@ pub fn rgb_array<'py>(py: Python<'py>, frame: &Frame) -> Bound<'py, PyAny> {
         .expect("an image of its size")
         .into_pyarray(py)
         .into_any()
+}
+
+/// The cameras a scene's physics backend has (its `[[physics.camera]]`, or the default pair),
+/// each as the fields of a `[[physics.camera]]` table: to copy into a scene file and change.
+#[pyfunction]
+pub fn camera_configs<'py>(py: Python<'py>, scene: &str) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let loaded = load_scene(scene).map_err(to_py)?;
+    let builder = loaded.physics().map_err(to_py)?;
+    let renderer = scene_renderer(py, &loaded, &builder)?;
+    renderer
+        .cameras()
+        .iter()
+        .map(|camera| {
+            let c = camera.config();
+            let d = PyDict::new(py);
+            d.set_item("name", &c.name)?;
+            d.set_item("width", c.width)?;
+            d.set_item("height", c.height)?;
+            d.set_item("fov_degrees", c.fov_degrees)?;
+            d.set_item("near", c.near)?;
+            d.set_item("far", c.far)?;
+            if let Some(link) = &c.link {
+                d.set_item("link", link)?;
+            }
+            d.set_item("eye", c.eye.to_vec())?;
+            d.set_item("target", c.target.to_vec())?;
+            d.set_item("up", c.up.to_vec())?;
+            Ok(d)
+        })
+        .collect()
 }

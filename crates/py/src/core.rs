@@ -4,26 +4,23 @@
 use std::path::Path;
 
 use numpy::PyArray1;
-use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyInt, PyString};
-use tabletop_grid::{
-    Action, ActionMask, Affordances, Effect, Env, Failure, Grid, Object, StateCode, Status,
-    Truncation,
-};
+use pyo3::types::PyDict;
+use tabletop_grid::{Action, ActionMask, Affordances, Env, Grid, StateCode, Status, Truncation};
 use tabletop_learn::{AffordanceSource, OracleNoise};
 use tabletop_record::{GridStepLog, Recorder};
+use tabletop_robot::{PhysicsEnv, WorldBuilder};
 use tabletop_runs::config::{affordance_spec, load_affordances};
 use tabletop_runs::scene_file::{self, LARGER_SCENES, LoadedScene, PAPER_SCENES};
 use tabletop_runs::{AnyEnv, BACKENDS};
-
-use tabletop_robot::{PhysicsEnv, WorldBuilder};
 
 use crate::cameras::{CameraRig, CameraSpec, scene_renderer};
 use crate::errors::{reset_needed, to_py};
 use crate::exclusive::Exclusive;
 use crate::options::{self, Observation, Table};
+use crate::step_info::{Names, mask_array, parse_action, step_cost, variation_dict};
 
 /// A scene by a shipped size (`3x1`) or a scene file's path.
 pub fn load_scene(scene: &str) -> anyhow::Result<LoadedScene> {
@@ -55,36 +52,6 @@ pub fn shipped_scenes() -> (Vec<&'static str>, Vec<&'static str>) {
         PAPER_SCENES.iter().map(|(n, _)| *n).collect(),
         LARGER_SCENES.iter().map(|(n, _)| *n).collect(),
     )
-}
-
-/// The cameras a scene's physics backend has (its `[[physics.camera]]`, or the default pair),
-/// each as the fields of a `[[physics.camera]]` table: to copy into a scene file and change.
-#[pyfunction]
-pub fn camera_configs<'py>(py: Python<'py>, scene: &str) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let loaded = load_scene(scene).map_err(to_py)?;
-    let builder = loaded.physics().map_err(to_py)?;
-    let renderer = scene_renderer(py, &loaded, &builder)?;
-    renderer
-        .cameras()
-        .iter()
-        .map(|camera| {
-            let c = camera.config();
-            let d = PyDict::new(py);
-            d.set_item("name", &c.name)?;
-            d.set_item("width", c.width)?;
-            d.set_item("height", c.height)?;
-            d.set_item("fov_degrees", c.fov_degrees)?;
-            d.set_item("near", c.near)?;
-            d.set_item("far", c.far)?;
-            if let Some(link) = &c.link {
-                d.set_item("link", link)?;
-            }
-            d.set_item("eye", c.eye.to_vec())?;
-            d.set_item("target", c.target.to_vec())?;
-            d.set_item("up", c.up.to_vec())?;
-            Ok(d)
-        })
-        .collect()
 }
 
 /// `((width, height, states, actions, features), source)` of a scene, without building a
@@ -137,120 +104,6 @@ impl MaskSpec {
             Some(spec) => Masks::Source(spec.build(grid, seed)),
         }
     }
-}
-
-/// Interned strings of what a step did, built once.
-pub struct Names {
-    effects: Vec<(Effect, Py<PyString>)>,
-    failures: Vec<(Failure, Py<PyString>)>,
-    statuses: [Py<PyString>; 3],
-    step_limit: Py<PyString>,
-}
-
-impl Names {
-    pub fn new(py: Python<'_>) -> Names {
-        let mut effects = vec![Effect::Moved, Effect::NoOp, Effect::Cleaned];
-        for o in [Object::Cup, Object::Sponge] {
-            effects.push(Effect::Picked(o));
-            effects.push(Effect::Placed(o));
-        }
-        effects.extend(Failure::ALL.map(Effect::Failed));
-        let intern = |s: &str| PyString::intern(py, s).unbind();
-        Names {
-            effects: effects
-                .into_iter()
-                .map(|e| (e, intern(&e.name())))
-                .collect(),
-            failures: Failure::ALL
-                .iter()
-                .map(|&f| (f, intern(f.name())))
-                .collect(),
-            statuses: ["running", "final", "failed"].map(intern),
-            step_limit: intern("step limit"),
-        }
-    }
-
-    fn effect<'py>(&self, py: Python<'py>, effect: Effect) -> Bound<'py, PyString> {
-        let (_, name) = self
-            .effects
-            .iter()
-            .find(|(e, _)| *e == effect)
-            .expect("every effect is named");
-        name.bind(py).clone()
-    }
-
-    fn failure<'py>(&self, py: Python<'py>, effect: Effect) -> Option<Bound<'py, PyString>> {
-        match effect {
-            Effect::Failed(f) => self
-                .failures
-                .iter()
-                .find(|(g, _)| *g == f)
-                .map(|(_, n)| n.bind(py).clone()),
-            _ => None,
-        }
-    }
-
-    fn status<'py>(&self, py: Python<'py>, status: Status) -> Bound<'py, PyString> {
-        let i = match status {
-            Status::Running => 0,
-            Status::Final => 1,
-            Status::Failed => 2,
-        };
-        self.statuses[i].bind(py).clone()
-    }
-}
-
-/// The mask as a fresh numpy bool array.
-pub fn mask_array<'py>(
-    py: Python<'py>,
-    mask: ActionMask,
-    actions: usize,
-) -> Bound<'py, PyArray1<bool>> {
-    let mut bools = [false; 7];
-    for (i, b) in bools.iter_mut().enumerate().take(actions) {
-        *b = mask.bits() >> i & 1 == 1;
-    }
-    PyArray1::from_slice(py, &bools[..actions])
-}
-
-/// An action given from Python: an integer (Python's or numpy's) in `0..actions`.
-pub fn parse_action(action: &Bound<'_, PyAny>, actions: usize) -> PyResult<Action> {
-    // A bool is an int to Python, but as an action it is a mistake.
-    let is_bool = action.is_instance_of::<pyo3::types::PyBool>();
-    let not_an_integer = || {
-        PyTypeError::new_err(format!(
-            "action {} of type {} is not an integer: expected an int in [0, {actions})",
-            action.repr().map_or_else(|_| "?".into(), |r| r.to_string()),
-            action
-                .get_type()
-                .name()
-                .map_or_else(|_| "?".into(), |n| n.to_string())
-        ))
-    };
-    let index: i64 = match action.cast::<PyInt>() {
-        Ok(int) if !is_bool => int.extract()?,
-        // numpy's integers and 0-d integer arrays convert through `__index__`.
-        _ if !is_bool => action
-            .call_method0(intern!(action.py(), "__index__"))
-            .and_then(|i| i.extract())
-            .map_err(|_| not_an_integer())?,
-        _ => return Err(not_an_integer()),
-    };
-    usize::try_from(index)
-        .ok()
-        .filter(|&i| i < actions)
-        .and_then(Action::from_index)
-        .ok_or_else(|| {
-            PyValueError::new_err(format!(
-                "action {index} is out of range: expected an int in [0, {actions}) ({})",
-                Action::ALL[..actions]
-                    .iter()
-                    .enumerate()
-                    .map(|(i, a)| format!("{i} {}", a.name()))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ))
-        })
 }
 
 /// Gymnasium's `(observation, reward, terminated, truncated, info)`.
@@ -498,6 +351,11 @@ impl Core {
             intern!(py, "status"),
             self.names.status(py, Status::Running),
         )?;
+        if let AnyEnv::Physics(env) = self.env.get_mut()
+            && !env.builder().physics.variation.is_off()
+        {
+            info.set_item(intern!(py, "variation"), variation_dict(py, env.draw())?)?;
+        }
         Ok((self.observation(py, self.state)?, info))
     }
 
@@ -576,6 +434,13 @@ impl Core {
             intern!(py, "status"),
             self.names.status(py, step.info.status),
         )?;
+        // Safety-Gymnasium's and OmniSafe's convention: a cost of 1 on a step that failed.
+        info.set_item(intern!(py, "cost"), step_cost(step.info.status))?;
+        let breakage = match self.env.get_mut() {
+            AnyEnv::Physics(env) => env.breakage().map(|b| b.to_string()),
+            AnyEnv::Grid(_) => None,
+        };
+        info.set_item(intern!(py, "breakage"), breakage)?;
         match &step.info.truncation {
             None => info.set_item(intern!(py, "truncation"), py.None())?,
             Some(Truncation::StepLimit) => {

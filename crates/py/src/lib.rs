@@ -10,6 +10,7 @@ mod errors;
 mod exclusive;
 mod options;
 mod physics_vector;
+mod step_info;
 mod sweep;
 mod train;
 mod vector;
@@ -24,7 +25,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sweep::SweepCore>()?;
     m.add_function(wrap_pyfunction!(core::shipped_scenes, m)?)?;
     m.add_function(wrap_pyfunction!(core::scene_info, m)?)?;
-    m.add_function(wrap_pyfunction!(core::camera_configs, m)?)?;
+    m.add_function(wrap_pyfunction!(cameras::camera_configs, m)?)?;
     m.add_function(wrap_pyfunction!(core::time_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(train::train, m)?)?;
     m.add(

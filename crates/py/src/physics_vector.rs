@@ -18,6 +18,7 @@ use crate::core::{MaskSpec, Masks, load_scene};
 use crate::errors::{reset_needed, to_py};
 use crate::exclusive::Exclusive;
 use crate::options::{self, Observation, Table};
+use crate::step_info::step_cost;
 use crate::vector::mask_rows;
 
 /// One environment, its masks, its cameras and what its last step did.
@@ -31,6 +32,7 @@ struct Slot {
     reward: f64,
     terminated: bool,
     truncated: bool,
+    cost: f64,
 }
 
 impl Slot {
@@ -52,13 +54,17 @@ impl Slot {
     fn advance(&mut self, action: Action, next_seed: u64) {
         if self.ended {
             self.reset(next_seed);
-            (self.reward, self.terminated, self.truncated) = (0.0, false, false);
+            (self.reward, self.terminated, self.truncated, self.cost) = (0.0, false, false, 0.0);
         } else {
             let step = self.env.step(action);
             self.state = step.observation;
             self.ended = step.terminated || step.truncated;
-            (self.reward, self.terminated, self.truncated) =
-                (f64::from(step.reward), step.terminated, step.truncated);
+            (self.reward, self.terminated, self.truncated, self.cost) = (
+                f64::from(step.reward),
+                step.terminated,
+                step.truncated,
+                step_cost(step.info.status),
+            );
             self.observe();
         }
     }
@@ -77,6 +83,7 @@ type StepArrays<'py> = (
     Bound<'py, PyArray1<bool>>,
     Bound<'py, numpy::PyArray2<bool>>,
     Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<f64>>,
 );
 
 #[pyclass(module = "tabletop._core")]
@@ -228,6 +235,7 @@ impl PhysicsVectorCore {
                     reward: 0.0,
                     terminated: false,
                     truncated: false,
+                    cost: 0.0,
                 })
             })
             .collect::<anyhow::Result<Vec<_>>>()
@@ -301,7 +309,8 @@ impl PhysicsVectorCore {
 
     /// One action per environment; an environment that ended on the last call is reset with
     /// its `next_seeds` entry instead. Returns `(observations, rewards, terminated, truncated,
-    /// masks, reset)`, `reset[i]` saying that environment i was reset on this call.
+    /// masks, reset, costs)`, `reset[i]` saying that environment i was reset on this call and
+    /// `costs[i]` 1.0 where its step failed.
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -344,6 +353,7 @@ impl PhysicsVectorCore {
         let rewards: Vec<f64> = slots.iter().map(|s| s.reward).collect();
         let terminated: Vec<bool> = slots.iter().map(|s| s.terminated).collect();
         let truncated: Vec<bool> = slots.iter().map(|s| s.truncated).collect();
+        let costs: Vec<f64> = slots.iter().map(|s| s.cost).collect();
         Ok((
             self.observations(py)?,
             rewards.into_pyarray(py),
@@ -351,6 +361,7 @@ impl PhysicsVectorCore {
             truncated.into_pyarray(py),
             self.masks(py),
             reset.into_pyarray(py),
+            costs.into_pyarray(py),
         ))
     }
 

@@ -73,6 +73,7 @@ impl SweepCore {
             transformer_sizes: transformer_sizes
                 .unwrap_or_else(|| vec!["3x1".into(), "2x2".into(), "3x2".into()]),
             model_steps,
+            variation: None,
         };
         let models = ModelsDir {
             dir: models,

@@ -14,6 +14,7 @@ use crate::core::{MaskSpec, Masks, load_scene};
 use crate::errors::{reset_needed, to_py};
 use crate::exclusive::Exclusive;
 use crate::options::{self, Table};
+use crate::step_info::step_cost;
 
 struct Slot {
     env: GridEnv,
@@ -40,6 +41,7 @@ type StepArrays<'py> = (
     Bound<'py, PyArray1<bool>>,
     Bound<'py, PyArray1<bool>>,
     Bound<'py, PyArray2<bool>>,
+    Bound<'py, PyArray1<f64>>,
 );
 
 #[pyclass(module = "tabletop._core")]
@@ -172,7 +174,8 @@ impl VectorCore {
         Ok((self.observations(py, codes), self.mask_array(py, &bits)))
     }
 
-    /// One action per environment: `(observations, rewards, terminated, truncated, masks)`.
+    /// One action per environment: `(observations, rewards, terminated, truncated, masks,
+    /// costs)`, a cost 1.0 where the step failed.
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -208,6 +211,7 @@ impl VectorCore {
         let mut rewards = Vec::with_capacity(n);
         let mut terminated = Vec::with_capacity(n);
         let mut truncated = Vec::with_capacity(n);
+        let mut costs = Vec::with_capacity(n);
         let mut bits = Vec::with_capacity(n);
         for (slot, &a) in self.slots.get_mut().iter_mut().zip(actions) {
             if slot.ended {
@@ -216,6 +220,7 @@ impl VectorCore {
                 rewards.push(0.0);
                 terminated.push(false);
                 truncated.push(false);
+                costs.push(0.0);
             } else {
                 let step = slot.env.step(Action::ALL[a as usize]);
                 slot.state = step.observation;
@@ -223,6 +228,7 @@ impl VectorCore {
                 rewards.push(f64::from(step.reward));
                 terminated.push(step.terminated);
                 truncated.push(step.truncated);
+                costs.push(step_cost(step.info.status));
             }
             codes.push(slot.state.0 as i64);
             bits.push(slot.mask());
@@ -233,6 +239,7 @@ impl VectorCore {
             terminated.into_pyarray(py),
             truncated.into_pyarray(py),
             self.mask_array(py, &bits),
+            costs.into_pyarray(py),
         ))
     }
 

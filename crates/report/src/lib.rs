@@ -9,5 +9,6 @@ pub use markdown::Table;
 pub use plot::{Curve, Figure, PlotError, Stroke};
 pub use reproduce::{
     LearnedModel, LearnedModels, MethodReport, PAPER_EVALUATION, PaperReport, ReproduceConfig,
-    RunDigest, SizeReport, TableIIIRow, assemble, reproduce, run_digests, shard_runs, thousands,
+    RunDigest, SizeReport, TableIIIRow, VariationNote, assemble, reproduce, run_digests,
+    shard_runs, thousands,
 };

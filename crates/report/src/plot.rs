@@ -66,6 +66,8 @@ pub struct Figure {
     pub curves: Vec<Curve>,
     /// `(min, max)` of the y axis; from the data when `None`.
     pub y_range: Option<(f64, f64)>,
+    /// The `x` of each point, shared by the curves; `0, 1, 2…` when `None`.
+    pub x_values: Option<Vec<f64>>,
 }
 
 // Matplotlib's default cycle, so the paper's blue-solid / orange-dashed pairing reads the same.
@@ -115,6 +117,14 @@ impl Figure {
             .max()
             .unwrap_or(1)
             .max(2);
+        let x_at = |i: usize| match &self.x_values {
+            Some(xs) => xs.get(i).copied().unwrap_or(i as f64),
+            None => i as f64,
+        };
+        let (x_min, x_max) = match &self.x_values {
+            Some(xs) if xs.len() >= 2 => (xs[0], xs[xs.len() - 1]),
+            _ => (0.0, (n - 1) as f64),
+        };
         let (y_min, y_max) = self.y_range.unwrap_or_else(|| self.data_range());
         let font = |size: u32| (FONT_NAME, size).into_font();
         let mut chart = ChartBuilder::on(&plot_area)
@@ -122,7 +132,7 @@ impl Figure {
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(56)
-            .build_cartesian_2d(0f64..(n - 1) as f64, y_min..y_max)?;
+            .build_cartesian_2d(x_min..x_max, y_min..y_max)?;
         chart
             .configure_mesh()
             .x_desc(&self.x_label)
@@ -138,13 +148,13 @@ impl Figure {
                 let outline: Vec<(f64, f64)> = lower
                     .iter()
                     .enumerate()
-                    .map(|(x, &y)| (x as f64, y.max(y_min)))
+                    .map(|(x, &y)| (x_at(x), y.max(y_min)))
                     .chain(
                         upper
                             .iter()
                             .enumerate()
                             .rev()
-                            .map(|(x, &y)| (x as f64, y.min(y_max))),
+                            .map(|(x, &y)| (x_at(x), y.min(y_max))),
                     )
                     .collect();
                 chart.draw_series(std::iter::once(Polygon::new(
@@ -156,7 +166,7 @@ impl Figure {
                 .values
                 .iter()
                 .enumerate()
-                .map(|(x, &y)| (x as f64, y))
+                .map(|(x, &y)| (x_at(x), y))
                 .collect();
             let style = color.mix(curve.opacity).stroke_width(curve.width);
             match curve.stroke {

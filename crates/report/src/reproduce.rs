@@ -47,6 +47,19 @@ pub struct ReproduceConfig {
     pub backend: String,
     /// Learned affordance models, one entry per kind.
     pub learned: Vec<LearnedModels>,
+    /// The physical world's variation from episode to episode, when it varies (left out of the
+    /// configuration when it does not, so that an unvaried sweep's keys are as they were).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub variation: Option<VariationNote>,
+}
+
+/// A varied physical world, for the report: what varies, and how often the physics agreed with
+/// the rules under it (the rules are then not ground truth).
+#[derive(Clone, Debug, Serialize)]
+pub struct VariationNote {
+    pub described: String,
+    /// Per table size: (size, trials agreeing, trials), every action from sampled states.
+    pub agreement: Vec<(String, usize, usize)>,
 }
 
 /// The models of one kind (`mlp`, `transformer`), per table size, with how good each is.
@@ -409,6 +422,25 @@ impl PaperReport {
                 "grid (the rules)"
             }
         );
+        if let Some(v) = &c.variation {
+            let agreement: Vec<String> = v
+                .agreement
+                .iter()
+                .map(|(size, agree, trials)| {
+                    format!(
+                        "{size} {agree}/{trials} ({:.1} %)",
+                        100.0 * *agree as f64 / (*trials).max(1) as f64
+                    )
+                })
+                .collect();
+            md += &format!(
+                "The physical world varies from episode to episode: {}. The rules are then not \
+                 ground truth (every outcome is the physics'); physics agreed with them on {} of \
+                 the trials of every action from sampled states.\n\n",
+                v.described,
+                agreement.join(", ")
+            );
+        }
         md += "## Table III: state space\n\n";
         let mut t = Table::new(["Dimensions", "Total states", "Total (state, action) pairs"]);
         for row in &self.table_iii {
@@ -562,6 +594,7 @@ impl PaperReport {
             y_label: format!("return (moving average, {} episodes)", self.config.window),
             curves,
             y_range: Some((-1.6, 1.1)),
+            x_values: None,
         }
     }
 }

@@ -3,14 +3,21 @@
 
 use std::path::Path;
 
+use rand::SeedableRng;
+use rand_pcg::Pcg64Mcg;
 use tabletop_grid::{Grid, State};
-use tabletop_physics::{ArmModel, Object, PhysicsConfig, PhysicsError, Real, Vector, World};
+use tabletop_physics::{
+    ArmModel, Draw, Object, PhysicsConfig, PhysicsError, Real, TableLayout, Vector, World,
+};
 use thiserror::Error;
 
 use crate::arm::ArmKinematics;
 use crate::config::RobotConfig;
 use crate::discretize::physics_object;
 use crate::kinematics::{IkError, KinematicsError};
+
+/// Mixed into an episode's seed for its variation's stream.
+const VARIATION_STREAM: u64 = 0x7661_7269_6174_696f;
 
 #[derive(Debug, Error)]
 pub enum BuildError {
@@ -212,6 +219,52 @@ impl WorldBuilder {
     /// A world in `state` (checked with [`Grid::check`]), settled for a few steps, and the arm's
     /// kinematics.
     pub fn build(&self, state: &State) -> Result<(World, ArmKinematics), BuildError> {
+        self.build_with(state, &Draw::none())
+    }
+
+    /// The variation of an episode seeded `seed` that starts in `state` (nothing varied when
+    /// the scene's `[physics.variation]` is off): drawn from the seed alone.
+    pub fn draw(&self, seed: u64, state: &State) -> Draw {
+        let variation = &self.physics.variation;
+        if variation.is_off() {
+            return Draw::none();
+        }
+        // Its own stream, apart from the placements' and the learner's draws of the same seed.
+        let mut rng = Pcg64Mcg::seed_from_u64(seed ^ VARIATION_STREAM);
+        let (w, h) = (self.grid.width() as usize, self.grid.height() as usize);
+        let layout = TableLayout::new(w, h, &self.physics.table);
+        let standing = |object, cell: u8| (state.held != Some(object)).then_some(cell as usize);
+        let cells = [
+            standing(tabletop_grid::Object::Cup, state.cup),
+            standing(tabletop_grid::Object::Sponge, state.sponge),
+        ];
+        variation.draw(
+            &mut rng,
+            &self.physics,
+            &layout,
+            cells,
+            self.physics.arm.ready_pose.len(),
+        )
+    }
+
+    /// How far from a cell's centre an object's centre still reads as on that cell: the
+    /// robot's tolerance, or, when placements vary, anywhere over the cell.
+    pub fn cell_tolerance(&self) -> Real {
+        if self.physics.variation.placement > 0.0 {
+            let half_diagonal = self.physics.table.cell_size * std::f32::consts::FRAC_1_SQRT_2;
+            self.robot.cell_tolerance.max(half_diagonal)
+        } else {
+            self.robot.cell_tolerance
+        }
+    }
+
+    /// [`WorldBuilder::build`] with `draw`'s placements, masses, frictions, fragility and arm
+    /// start.
+    pub fn build_with(
+        &self,
+        state: &State,
+        draw: &Draw,
+    ) -> Result<(World, ArmKinematics), BuildError> {
         self.grid
             .check(state)
             .map_err(|e| BuildError::State(e.to_string()))?;
@@ -225,8 +278,15 @@ impl WorldBuilder {
                 cell
             }
         };
-        let mut world = World::new(&self.physics, w, h, &self.model, cup, parked(sponge, cup))?;
-        let arm = ArmKinematics::new(&self.model, &self.physics, &world)?;
+        let varied;
+        let physics = if *draw == Draw::none() {
+            &self.physics
+        } else {
+            varied = draw.applied_to(&self.physics);
+            &varied
+        };
+        let mut world = World::new(physics, w, h, &self.model, cup, parked(sponge, cup))?;
+        let arm = ArmKinematics::new(&self.model, physics, &world)?;
         let seed: Vec<f64> = world.arm().targets().iter().map(|&q| q as f64).collect();
         let hover = above_cell(&world, state.arm as usize, self.robot.hover_height);
         let q = arm
@@ -239,7 +299,16 @@ impl WorldBuilder {
                 target: [hover.x, hover.y, hover.z],
                 error,
             })?;
-        world.set_arm_positions(&q.iter().map(|&v| v as Real).collect::<Vec<_>>());
+        // The arm starts off its pose by the drawn noise (the motors clamp it to the limits).
+        let start: Vec<Real> = q
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| match draw.arm_noise.get(i) {
+                Some(noise) => v as Real + noise,
+                None => v as Real,
+            })
+            .collect();
+        world.set_arm_positions(&start);
         // The held object onto the tool, then the other one onto its cell (it may share the
         // arm's cell, below the held one).
         let held = state.held.map(physics_object);
@@ -248,7 +317,8 @@ impl WorldBuilder {
         }
         for (object, cell) in [(Object::Cup, cup), (Object::Sponge, sponge)] {
             if held != Some(object) {
-                world.place_on_cell(object, cell);
+                let (offset, yaw) = draw.placement(object == Object::Cup);
+                world.place_at(object, cell, offset, yaw);
             }
         }
         for cell in 0..w * h {

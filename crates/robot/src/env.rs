@@ -6,7 +6,7 @@ use tabletop_grid::{
     Action, ActionMask, Effect, Env, Failure, Grid, Info, Scene, State, StateCode, Status, Step,
     Truncation,
 };
-use tabletop_physics::{Breakage, StepHook, World};
+use tabletop_physics::{Breakage, Draw, StepHook, World};
 
 use crate::arm::ArmKinematics;
 use crate::build::{BuildError, WorldBuilder};
@@ -26,6 +26,10 @@ pub struct PhysicsEnv {
     state: State,
     steps: u32,
     last: Option<PrimitiveReport>,
+    /// This episode's variation.
+    draw: Draw,
+    /// What broke the cup on the last step, if it broke.
+    breakage: Option<Breakage>,
     /// The straight moves worked out in earlier episodes' worlds.
     lines: std::sync::Arc<crate::motion::LineCache>,
 }
@@ -49,6 +53,8 @@ impl PhysicsEnv {
             state,
             steps: 0,
             last: None,
+            draw: Draw::none(),
+            breakage: None,
             lines: Default::default(),
         })
     }
@@ -61,6 +67,16 @@ impl PhysicsEnv {
     /// The current grid state, as last discretized.
     pub fn state(&self) -> &State {
         &self.state
+    }
+
+    /// This episode's variation (nothing varied when the scene's `[physics.variation]` is off).
+    pub fn draw(&self) -> &Draw {
+        &self.draw
+    }
+
+    /// What physically broke the cup on the last step, if it broke there.
+    pub fn breakage(&self) -> Option<&Breakage> {
+        self.breakage.as_ref()
     }
 
     /// How the last primitive went.
@@ -113,10 +129,12 @@ impl Env for PhysicsEnv {
 
     fn reset(&mut self, seed: u64) -> StateCode {
         self.state = self.scene.initial_state(seed);
-        // The scene was checked when the environment was made, so its initial states build.
+        self.draw = self.builder.draw(seed, &self.state);
+        // The scene was checked when the environment was made, so its initial states build
+        // (and a draw only moves objects within their cells).
         let (mut world, mut arm) = self
             .builder
-            .build(&self.state)
+            .build_with(&self.state, &self.draw)
             .expect("the scene's initial states build");
         arm.share_lines(&self.lines);
         if let Some(hooks) = &mut self.hooks {
@@ -125,6 +143,7 @@ impl Env for PhysicsEnv {
         self.world = Some((world, arm));
         self.steps = 0;
         self.last = None;
+        self.breakage = None;
         self.scene.grid.encode(&self.state)
     }
 
@@ -132,6 +151,7 @@ impl Env for PhysicsEnv {
         let grid = self.scene.grid;
         let (world, arm) = self.world.as_mut().expect("reset before step");
         self.steps += 1;
+        self.breakage = None;
         let before = self.state;
         let truncate = |why: String, state: &State, steps: u32| Step {
             observation: grid.encode(state),
@@ -158,7 +178,7 @@ impl Env for PhysicsEnv {
             Err(e) => return truncate(e.to_string(), &before, self.steps),
         };
         self.last = Some(report);
-        let snapshot = match discretize(world, &grid, self.builder.robot.cell_tolerance) {
+        let snapshot = match discretize(world, &grid, self.builder.cell_tolerance()) {
             Ok(s) => s,
             Err(e) => return truncate(e.to_string(), &before, self.steps),
         };
@@ -181,6 +201,7 @@ impl Env for PhysicsEnv {
             snapshot.state
         };
         let effect = observed_effect(&grid, &before, &snapshot.state, action, broke);
+        self.breakage = broke.cloned();
         self.state = after;
         let terminated = status.is_terminal();
         let truncated = !terminated && self.steps >= self.max_steps;

@@ -35,7 +35,7 @@ mod motion;
 mod primitives;
 mod ready;
 
-pub use agreement::{Agreement, Observed, Tally, Trial, trial, trials};
+pub use agreement::{Agreement, Knob, Observed, Tally, Trial, sweep, trial, trial_with, trials};
 pub use arm::ArmKinematics;
 pub use build::{BuildError, WorldBuilder, above_cell, check_reach};
 pub use config::RobotConfig;

@@ -25,7 +25,7 @@ fn every_outcome() -> Vec<String> {
 }
 
 fn check(builder: &WorldBuilder, states: &[State]) -> Agreement {
-    let results = trials(builder, states);
+    let results = trials(builder, states, 0);
     if let Some(t) = results.iter().find(|t| !t.agrees()) {
         panic!(
             "{:?} from {:?}: rules {:?}, physics {:?}",

@@ -41,6 +41,7 @@ pub fn save_model(model: &AffordanceModel, out: &Path) -> Result<()> {
             report.losses.iter().map(|&l| l as f64).collect(),
         )],
         y_range: None,
+        x_values: None,
     };
     let curve = loss_curve_path(out);
     let curve_file = TempFile::new(&curve);

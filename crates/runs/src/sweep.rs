@@ -10,11 +10,12 @@ use rayon::prelude::*;
 use tabletop_grid::{Grid, GridEnv};
 use tabletop_learn::{Method, RunSpec, SarsaConfig};
 use tabletop_models::{Dataset, ModelKind, TrainConfig, TrainReport, evaluate};
+use tabletop_physics::VariationConfig;
 use tabletop_report::{
-    LearnedModel, LearnedModels, PaperReport, ReproduceConfig, RunDigest, assemble, run_digests,
-    shard_runs,
+    LearnedModel, LearnedModels, PaperReport, ReproduceConfig, RunDigest, VariationNote, assemble,
+    run_digests, shard_runs,
 };
-use tabletop_robot::WorldBuilder;
+use tabletop_robot::{Agreement, WorldBuilder, trials};
 
 use crate::backend::AnyEnv;
 use crate::dataset::Rows;
@@ -43,6 +44,8 @@ pub struct SweepOptions {
     pub learned_sizes: Option<Vec<String>>,
     pub transformer_sizes: Vec<String>,
     pub model_steps: Option<u64>,
+    /// The physical world's variation (physics only; none when None).
+    pub variation: Option<VariationConfig>,
 }
 
 /// Where a sweep's learned models are: trained into `dir` and reused when they match, or,
@@ -86,10 +89,19 @@ impl Sweep {
             .sizes
             .clone()
             .unwrap_or_else(|| PAPER_SCENES.iter().map(|(n, _)| n.to_string()).collect());
-        let loaded = sizes
+        let mut loaded = sizes
             .iter()
             .map(|s| paper_scene(s))
             .collect::<Result<Vec<_>>>()?;
+        let variation = options.variation.clone().filter(|v| !v.is_off());
+        if let Some(v) = &variation {
+            if options.backend != "physics" {
+                anyhow::bail!("--variation varies the physical world: it needs --backend physics");
+            }
+            for l in &mut loaded {
+                l.file.physics.variation = v.clone();
+            }
+        }
         let scenes = sizes
             .iter()
             .cloned()
@@ -107,6 +119,7 @@ impl Sweep {
             window: options.window,
             backend: options.backend.clone(),
             learned: Vec::new(),
+            variation: None,
         };
         let kinds = learned_kinds(&options.learned)?;
         for (flag, list) in [
@@ -129,6 +142,20 @@ impl Sweep {
                 .collect::<Result<Vec<_>>>()?,
             _ => vec![None; loaded.len()],
         };
+        if let Some(v) = &variation {
+            config.variation = Some(VariationNote {
+                described: v.describe(),
+                agreement: sizes
+                    .iter()
+                    .zip(&builders)
+                    .map(|(size, b)| {
+                        let builder = b.as_ref().expect("a physics sweep has builders");
+                        let tally = measured_agreement(builder).total;
+                        (size.clone(), tally.agree, tally.trials)
+                    })
+                    .collect(),
+            });
+        }
         let specs = config.specs();
         let config_crc = crc32fast::hash(serde_json::to_string(&config)?.as_bytes());
         let size_of = |spec: &RunSpec| {
@@ -190,6 +217,18 @@ impl Sweep {
     pub fn report(&self, digests: Vec<RunDigest>) -> PaperReport {
         assemble(&self.config, digests)
     }
+}
+
+/// States sampled to measure a varied world's agreement with the rules.
+const AGREEMENT_SAMPLES: usize = 40;
+
+/// The agreement of `builder`'s varied physics with the rules: every action from
+/// [`AGREEMENT_SAMPLES`] reachable states (a fixed sample), each trial with its own draw.
+fn measured_agreement(builder: &WorldBuilder) -> Agreement {
+    let all: Vec<_> = builder.grid.reachable_states().collect();
+    let step = all.len().div_ceil(AGREEMENT_SAMPLES).max(1);
+    let states: Vec<_> = all.into_iter().step_by(step).collect();
+    Agreement::of(&trials(builder, &states, 0))
 }
 
 /// Writes a report's figures, `report.md` and `report.json` into `out`; returns the Markdown.

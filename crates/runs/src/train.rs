@@ -433,5 +433,6 @@ pub fn learning_curve(title: &str, returns: &[f64]) -> Figure {
         y_label: "return".into(),
         curves: vec![raw, smooth],
         y_range: Some((-2.1, 1.1)),
+        x_values: None,
     }
 }
