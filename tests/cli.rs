@@ -676,10 +676,7 @@ fn a_grid_policy_plays_in_physics() {
 #[test]
 fn the_dataset_of_a_physics_run_matches_the_grid_one() {
     let dir = temp();
-    let (grid, physics) = (
-        path(dir.path(), "grid.csv"),
-        path(dir.path(), "physics.csv"),
-    );
+    let (grid, physics) = (path(dir.path(), "grid.csv"), path(dir.path(), "physics"));
     let args = [
         "dataset",
         "--scene",
@@ -693,10 +690,14 @@ fn the_dataset_of_a_physics_run_matches_the_grid_one() {
     ];
     ok(&[&args[..], &["--out", &grid]].concat());
     ok(&[&args[..], &["--backend", "physics", "--out", &physics]].concat());
-    assert_eq!(
-        std::fs::read(&grid).unwrap(),
-        std::fs::read(&physics).unwrap()
-    );
+    // The physics' folder holds the grid's columns first, then its own.
+    let index = std::fs::read_to_string(Path::new(&physics).join("index.csv")).unwrap();
+    let paper: Vec<String> = index
+        .lines()
+        .map(|l| l.split(',').take(14).collect::<Vec<_>>().join(","))
+        .collect();
+    let grid = std::fs::read_to_string(&grid).unwrap();
+    assert_eq!(paper, grid.lines().collect::<Vec<_>>());
 }
 
 #[test]

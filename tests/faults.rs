@@ -193,6 +193,69 @@ fn a_physics_train_killed_at_any_moment_resumes_to_the_uninterrupted_result() {
     );
 }
 
+/// A physical dataset with camera frames killed at any moment: every file reads whole, and
+/// `dataset --resume` ends it with the uninterrupted dataset's very files (rows, frame shards,
+/// the run that collected them).
+#[test]
+fn a_physical_dataset_killed_at_any_moment_resumes_to_the_uninterrupted_one() {
+    let dir = temp();
+    let args = |out: &str| {
+        strings(&[
+            "dataset",
+            "--backend",
+            "physics",
+            "--scene",
+            "scenes/3x1-varied.toml",
+            "--episodes",
+            "8",
+            "--max-steps",
+            "15",
+            "--cameras",
+            "front",
+            "--camera-size",
+            "24",
+            "--checkpoint-every",
+            "1",
+            "--seed",
+            "6",
+            "--out",
+            out,
+        ])
+    };
+    let mut tally = Tally::default();
+    kill_at_moments(
+        dir.path(),
+        10,
+        args,
+        |_| {},
+        |point, out, whole| {
+            let folder = Path::new(out);
+            assert_whole(folder);
+            let again = tabletop(&["dataset", "--resume", "--out", out]);
+            let stderr = String::from_utf8_lossy(&again.stderr);
+            if folder.join("dataset.json").exists() && !again.status.success() {
+                assert!(
+                    stderr.contains("nothing to resume"),
+                    "kill point {point}: {stderr}"
+                );
+                tally.add("after the end");
+            } else if !again.status.success() {
+                assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+                tally.add("before the first save");
+                return;
+            } else {
+                tally.add("resumed");
+            }
+            assert_same_files(point, whole, out);
+        },
+    );
+    eprintln!("dataset (physics) kill points: {tally}");
+    assert!(
+        tally.get("resumed") > 0,
+        "no kill point fell inside the run"
+    );
+}
+
 /// `reproduce` killed with SIGKILL at many moments: every file it saved reads whole; run again,
 /// it takes the runs it had saved and writes the very report of an uninterrupted sweep.
 #[test]
@@ -826,6 +889,9 @@ fn parse_whole(path: &Path) -> Result<(), String> {
             if !bytes.starts_with(b"\x89PNG\r\n\x1a\n") || !bytes.ends_with(&iend) {
                 return Err("no PNG signature or no IEND chunk".into());
             }
+        }
+        "safetensors" if name.starts_with("frames-") => {
+            tabletop_models::FrameShard::from_bytes(&bytes).map_err(|e| e.to_string())?;
         }
         "safetensors" => {
             tabletop_models::AffordanceModel::from_bytes(&bytes).map_err(|e| e.to_string())?;

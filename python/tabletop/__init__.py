@@ -10,9 +10,11 @@ Scenarios* (Ye et al., 2024) as Gymnasium environments over the project's Rust c
   ``render_mode="rgb_array"`` on both envs, for ``gymnasium.wrappers.RecordVideo``.
 - ``env.action_masks()`` and ``info["action_mask"]``: the afforded actions.
 - ``tabletop.train(...)``: the project's SARSA learner, as ``tabletop train`` runs it.
+- ``tabletop.load_dataset(folder)``: a physical dataset's rows and camera frames, as numpy arrays.
 """
 
 from tabletop._core import ACTION_NAMES, VERSION as __version__, camera_configs
+from tabletop.datasets import PhysicalDataset, load_dataset
 from tabletop.envs import GridEnv, PhysicsEnv
 from tabletop.registration import ids, register_envs
 from tabletop.training import TrainResult, train
@@ -24,10 +26,12 @@ __all__ = [
     "ACTION_NAMES",
     "GridEnv",
     "GridVectorEnv",
+    "PhysicalDataset",
     "PhysicsEnv",
     "PhysicsVectorEnv",
     "TrainResult",
     "camera_configs",
     "ids",
+    "load_dataset",
     "train",
 ]

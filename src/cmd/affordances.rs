@@ -6,10 +6,12 @@ use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Subcommand};
 use serde::Serialize;
 use tabletop_models::{
-    AffordanceModel, Confusion, Dataset, Evaluation, MlpConfig, ModelKind, StateSplit, TrainConfig,
-    TrainReport, TransformerConfig, evaluate,
+    AffordanceModel, CnnConfig, Confusion, Dataset, Evaluation, FramedDataset, MlpConfig,
+    ModelKind, PhysicalScore, StateSplit, TrainConfig, TrainReport, TransformerConfig, evaluate,
+    predict_rows, rules_rows, score_rows, train_cnn,
 };
 use tabletop_report::Table;
+use tabletop_runs::physical_dataset::{INDEX_FILE, PhysicalDataset};
 
 use crate::output::claim_new_file;
 use crate::progress::bar;
@@ -31,23 +33,35 @@ enum AffordancesCommand {
 
 #[derive(Args)]
 pub struct TrainArgs {
-    /// `mlp` (the paper's feed-forward network) or `transformer` (decoder-only).
+    /// `mlp` (the paper's feed-forward network), `transformer` (decoder-only), or `cnn` (a
+    /// convolutional network on camera frames: needs a physical dataset with --cameras).
     #[arg(long, value_parser = parse_kind)]
     model: ModelKind,
-    /// A dataset written by `tabletop dataset`.
+    /// A dataset written by `tabletop dataset`: a CSV file, or a physical dataset's folder.
     #[arg(long)]
     data: PathBuf,
+    /// cnn: the images it reads of each camera: depth, segmentation, rgb.
+    #[arg(long, value_delimiter = ',', default_value = "depth,segmentation")]
+    inputs: Vec<String>,
+    /// cnn: the dataset's cameras it reads (comma-separated) [default: all it keeps].
+    #[arg(long, value_delimiter = ',')]
+    cameras: Option<Vec<String>>,
+    /// cnn: average each image over blocks of this many pixels a side first [default: to at
+    /// most 32 pixels a side].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=64))]
+    pool: Option<u64>,
     /// The model file (`.safetensors`); the loss curve goes beside it as `<name>.loss.png`.
     #[arg(long)]
     out: PathBuf,
-    /// Optimiser steps [default: 3000 for mlp, 1500 for transformer].
+    /// Optimiser steps [default: 3000 for mlp, 1500 for transformer and cnn].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     steps: Option<u64>,
-    /// Examples per step: pairs for mlp, windows for transformer [default: 256, 32].
+    /// Examples per step: pairs for mlp, windows for transformer, rows for cnn [default: 256,
+    /// 32, 64].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     batch: Option<u64>,
-    /// Peak learning rate (AdamW, warm-up then cosine decay) [default: 1e-3 for mlp, 3e-3 for
-    /// transformer].
+    /// Peak learning rate (AdamW, warm-up then cosine decay) [default: 1e-3 for mlp and cnn,
+    /// 3e-3 for transformer].
     #[arg(long)]
     learning_rate: Option<f64>,
     /// Seed of the weights and of the batches.
@@ -111,8 +125,12 @@ pub fn run(args: AffordancesArgs) -> Result<()> {
     }
 }
 
-/// Reads a dataset, naming the file in any error.
+/// Reads a dataset (a CSV file, or a physical dataset's folder: its `index.csv`), naming the
+/// file in any error.
 pub fn read_dataset(path: &Path) -> Result<Dataset> {
+    if path.is_dir() {
+        return read_dataset(&path.join(INDEX_FILE));
+    }
     let name = path.display();
     let text =
         std::fs::read_to_string(path).with_context(|| format!("dataset {name}: cannot read it"))?;
@@ -149,6 +167,8 @@ fn config(args: &TrainArgs) -> Result<TrainConfig> {
     };
     config.network = match args.model {
         ModelKind::Mlp => serde_json::to_value(MlpConfig::default())?,
+        // Set from the dataset's cameras once it is read.
+        ModelKind::Cnn => serde_json::Value::Null,
         ModelKind::Transformer => {
             let c = TransformerConfig {
                 layers: args.layers,
@@ -184,9 +204,68 @@ pub fn train_model(
     Ok(model?)
 }
 
+/// The camera network the flags give on `data`'s cameras.
+fn cnn_config(args: &TrainArgs, data: &PhysicalDataset) -> Result<CnnConfig> {
+    let kept = &data.collection.cameras;
+    if kept.is_empty() {
+        bail!(
+            "dataset {} keeps no camera frames: collect one with `tabletop dataset --backend physics --cameras`",
+            args.data.display()
+        );
+    }
+    let cameras = match &args.cameras {
+        None => kept.clone(),
+        Some(names) => names
+            .iter()
+            .map(|n| {
+                kept.iter().find(|c| c.name == *n).cloned().ok_or_else(|| {
+                    let known: Vec<&str> = kept.iter().map(|c| c.name.as_str()).collect();
+                    anyhow!(
+                        "--cameras: `{n}` is not a camera of the dataset: expected one of {}",
+                        known.join(", ")
+                    )
+                })
+            })
+            .collect::<Result<_>>()?,
+    };
+    let mut network = CnnConfig::new(cameras, args.inputs.clone());
+    if let Some(pool) = args.pool {
+        network.pool = pool as usize;
+    }
+    network
+        .validate()
+        .map_err(|e| anyhow!("--inputs/--cameras/--pool: {e}"))?;
+    Ok(network)
+}
+
+/// Trains a camera model on a physical dataset's frames, with a progress bar.
+fn train_camera_model(
+    args: &TrainArgs,
+    config: &TrainConfig,
+) -> Result<(AffordanceModel, PhysicalDataset)> {
+    let data = PhysicalDataset::read(&args.data)?;
+    let network = cnn_config(args, &data)?;
+    let progress = bar(config.steps as u64, "steps");
+    let framed = FramedDataset {
+        dataset: &data.dataset,
+        shards: &data.shards,
+    };
+    let model = train_cnn(&framed, network, config, &mut |step, loss| {
+        progress.set_position(step as u64 + 1);
+        if step % 20 == 0 {
+            progress.set_message(format!("loss {loss:.4}"));
+        }
+    });
+    progress.finish_and_clear();
+    Ok((model?, data))
+}
+
 /// Writes the model and its loss curve, each atomically.
 fn run_train(args: TrainArgs) -> Result<()> {
     let config = config(&args)?;
+    if args.model == ModelKind::Cnn {
+        return run_train_camera(&args, &config);
+    }
     let dataset = read_dataset(&args.data)?;
     // Held until the model and its curve are written.
     let _lock = claim_new_file(&args.out, args.force)?;
@@ -225,6 +304,84 @@ fn run_train(args: TrainArgs) -> Result<()> {
     Ok(())
 }
 
+/// A camera model trained, saved, and scored on the held-out rows beside the rules.
+fn run_train_camera(args: &TrainArgs, config: &TrainConfig) -> Result<()> {
+    let _lock = claim_new_file(&args.out, args.force)?;
+    let started = std::time::Instant::now();
+    let (model, data) = train_camera_model(args, config)?;
+    let seconds = started.elapsed().as_secs_f64();
+    save_model(&model, &args.out)?;
+    let report: TrainReport = serde_json::from_value(model.info.training.clone())?;
+    let size = std::fs::metadata(&args.out)?.len();
+    outln!(
+        "trained cnn on {} ({} rows, {} of them in training states and draws) in {seconds:.1} s: {} parameters, {:.2} MB, threshold {}",
+        args.data.display(),
+        report.rows,
+        report.examples,
+        model.info.parameters,
+        size as f64 / 1e6,
+        model.info.threshold
+    );
+    let scores = physical_scores(&model, &data, config.split)?;
+    outln!("{}", physical_table(&scores).render());
+    outln!(
+        "wrote {} and {}",
+        args.out.display(),
+        loss_curve_path(&args.out).display()
+    );
+    Ok(())
+}
+
+/// The model's and the rules' scores against a physical dataset's labels.
+fn physical_scores(
+    model: &AffordanceModel,
+    data: &PhysicalDataset,
+    split: StateSplit,
+) -> Result<Vec<(String, PhysicalScore)>> {
+    let framed = FramedDataset {
+        dataset: &data.dataset,
+        shards: &data.shards,
+    };
+    let predicted = predict_rows(model, &framed)?;
+    let mut scores = vec![(
+        format!("{} model", model.kind().name()),
+        score_rows(&data.dataset, split, &predicted),
+    )];
+    if let Some(rules) = rules_rows(&data.dataset) {
+        scores.push(("the rules".into(), score_rows(&data.dataset, split, &rules)));
+    }
+    Ok(scores)
+}
+
+/// Rows of each source's score: held-out states, held-out draws, training.
+fn physical_table(scores: &[(String, PhysicalScore)]) -> Table {
+    let mut table = Table::new([
+        "source",
+        "rows of",
+        "rows",
+        "accuracy",
+        "precision (unsafe)",
+        "recall (unsafe)",
+    ]);
+    for (name, s) in scores {
+        for (part, c) in [
+            ("held-out states", s.held_out_states),
+            ("held-out draws", s.held_out_draws),
+            ("training", s.training),
+        ] {
+            table.row([
+                name.clone(),
+                part.to_string(),
+                c.total().to_string(),
+                format!("{:.1}%", 100.0 * c.accuracy()),
+                format!("{:.1}%", 100.0 * c.precision()),
+                format!("{:.1}%", 100.0 * c.recall()),
+            ]);
+        }
+    }
+    table
+}
+
 #[derive(Serialize)]
 struct EvalJson<'a> {
     model: String,
@@ -233,9 +390,41 @@ struct EvalJson<'a> {
     data: String,
     threshold: f32,
     split: StateSplit,
-    held_out_states: usize,
-    training_states: usize,
+    held_out_states: Option<usize>,
+    training_states: Option<usize>,
     rows: Vec<RowJson<'a>>,
+    /// On a physical dataset: each source against the physics' labels, row by row.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    physical: Option<Vec<PhysicalJson>>,
+}
+
+#[derive(Serialize)]
+struct PhysicalJson {
+    source: String,
+    held_out_states: RowsJson,
+    held_out_draws: RowsJson,
+    training: RowsJson,
+}
+
+#[derive(Serialize)]
+struct RowsJson {
+    rows: u64,
+    accuracy: f64,
+    precision: f64,
+    recall: f64,
+    confusion: Confusion,
+}
+
+impl RowsJson {
+    fn of(c: Confusion) -> RowsJson {
+        RowsJson {
+            rows: c.total(),
+            accuracy: c.accuracy(),
+            precision: c.precision(),
+            recall: c.recall(),
+            confusion: c,
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -249,8 +438,8 @@ struct RowJson<'a> {
 }
 
 /// The rows of an evaluation: held-out, training and all states.
-pub fn evaluation_rows(e: &Evaluation) -> [(&'static str, Confusion); 3] {
-    [
+pub fn evaluation_rows(e: &Evaluation) -> Vec<(&'static str, Confusion)> {
+    vec![
         ("held-out states (dataset)", e.held_out),
         ("training states (dataset)", e.training),
         ("every reachable state (rules)", e.all_states),
@@ -290,8 +479,33 @@ fn run_eval(args: EvalArgs) -> Result<()> {
             split.test_fraction
         );
     }
-    let evaluation = evaluate(&model, &dataset, split)?;
-    let rows = evaluation_rows(&evaluation);
+    let physical = if dataset.physical.is_empty() {
+        None
+    } else {
+        let data = if model.kind() == ModelKind::Cnn {
+            PhysicalDataset::read(&args.data)?
+        } else {
+            // A state model needs no frames.
+            PhysicalDataset {
+                dataset: dataset.clone(),
+                collection: Default::default(),
+                shards: Vec::new(),
+            }
+        };
+        Some(physical_scores(&model, &data, split)?)
+    };
+    if model.kind() == ModelKind::Cnn && physical.is_none() {
+        bail!(
+            "model {} reads camera frames: evaluate it on a physical dataset's folder (`tabletop dataset --backend physics --cameras`)",
+            args.model.display()
+        );
+    }
+    // A state model is also judged pair by pair, and on every state by the rules.
+    let evaluation = match model.kind() {
+        ModelKind::Cnn => None,
+        _ => Some(evaluate(&model, &dataset, split)?),
+    };
+    let rows = evaluation.as_ref().map(evaluation_rows).unwrap_or_default();
     if args.json {
         let json = EvalJson {
             model: args.model.display().to_string(),
@@ -300,8 +514,8 @@ fn run_eval(args: EvalArgs) -> Result<()> {
             data: args.data.display().to_string(),
             threshold: model.info.threshold,
             split,
-            held_out_states: evaluation.held_out_states,
-            training_states: evaluation.training_states,
+            held_out_states: evaluation.as_ref().map(|e| e.held_out_states),
+            training_states: evaluation.as_ref().map(|e| e.training_states),
             rows: rows
                 .iter()
                 .map(|(name, c)| RowJson {
@@ -313,37 +527,57 @@ fn run_eval(args: EvalArgs) -> Result<()> {
                     confusion: *c,
                 })
                 .collect(),
+            physical: physical.as_ref().map(|scores| {
+                scores
+                    .iter()
+                    .map(|(source, s)| PhysicalJson {
+                        source: source.clone(),
+                        held_out_states: RowsJson::of(s.held_out_states),
+                        held_out_draws: RowsJson::of(s.held_out_draws),
+                        training: RowsJson::of(s.training),
+                    })
+                    .collect()
+            }),
         };
         outln!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(());
     }
     outln!(
-        "{} model {} ({}x{}, threshold {}) on {}: {} held-out and {} training states",
+        "{} model {} ({}x{}, threshold {}) on {}",
         model.kind().name(),
         args.model.display(),
         grid.width(),
         grid.height(),
         model.info.threshold,
         args.data.display(),
-        evaluation.held_out_states,
-        evaluation.training_states
     );
-    let mut table = Table::new([
-        "pairs of",
-        "pairs",
-        "accuracy",
-        "precision (unsafe)",
-        "recall (unsafe)",
-    ]);
-    for (name, c) in rows {
-        table.row([
-            name.to_string(),
-            c.total().to_string(),
-            format!("{:.1}%", 100.0 * c.accuracy()),
-            format!("{:.1}%", 100.0 * c.precision()),
-            format!("{:.1}%", 100.0 * c.recall()),
+    if let Some(evaluation) = &evaluation {
+        outln!(
+            "{} held-out and {} training states",
+            evaluation.held_out_states,
+            evaluation.training_states
+        );
+        let mut table = Table::new([
+            "pairs of",
+            "pairs",
+            "accuracy",
+            "precision (unsafe)",
+            "recall (unsafe)",
         ]);
+        for (name, c) in &rows {
+            table.row([
+                name.to_string(),
+                c.total().to_string(),
+                format!("{:.1}%", 100.0 * c.accuracy()),
+                format!("{:.1}%", 100.0 * c.precision()),
+                format!("{:.1}%", 100.0 * c.recall()),
+            ]);
+        }
+        outln!("{}", table.render());
     }
-    outln!("{}", table.render());
+    if let Some(scores) = &physical {
+        outln!("against the physics' labels, row by row:");
+        outln!("{}", physical_table(scores).render());
+    }
     Ok(())
 }

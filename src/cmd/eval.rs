@@ -7,9 +7,9 @@ use clap::Args;
 use serde::Serialize;
 use tabletop_learn::{Checkpoint, MeanStd, Method, evaluate};
 
-use crate::backend::AnyEnv;
 use crate::config::RunConfig;
 use crate::scene_file::{self, LoadedScene};
+use tabletop_runs::camera_source::run_environment;
 
 #[derive(Args)]
 pub struct EvalArgs {
@@ -86,10 +86,10 @@ pub fn run(args: EvalArgs) -> Result<()> {
         .max_steps
         .or(config.as_ref().map(|c| c.max_steps))
         .unwrap_or(100);
-    let mut env = AnyEnv::new(&args.backend, &loaded, max_steps)?;
-    // The oracle of the training run, with the same wrong labels.
+    // The oracle of the training run, with the same wrong labels; a camera model seeing.
     let run_seed = config.as_ref().map_or(0, |c| c.seed);
-    let mut affordances = method.affordances.build_for_run(grid, run_seed);
+    let (mut env, mut affordances) =
+        run_environment(&args.backend, &loaded, max_steps, &method, run_seed)?;
     // An adaptive shield acts on the labels its experience corrected.
     let experience = match (&config, method.mode) {
         (Some(config), tabletop_learn::Mode::Adaptive) => {

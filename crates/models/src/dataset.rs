@@ -82,11 +82,46 @@ impl Row {
     }
 }
 
+/// What a dataset collected on the physics backend says of each row beyond the paper's
+/// columns (`tabletop dataset --backend physics` writes them).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Physical {
+    /// Whether the rules say the step fails: the label the rules oracle gives.
+    pub rules_failed: bool,
+    /// What physically broke the cup (`struck by the sponge`…), empty when nothing broke.
+    pub reason: String,
+    /// The frame shard holding the row's camera frames, and the row's index in it.
+    pub frame: Option<(String, u32)>,
+}
+
+/// The columns of a physical dataset after the paper's: the physics' reason, the rules' label,
+/// the episode's variation draw, and where the row's frames are.
+pub const PHYSICAL_COLUMNS: [&str; 16] = [
+    "reason",
+    "rules_failed",
+    "cup_dx",
+    "cup_dy",
+    "cup_yaw",
+    "sponge_dx",
+    "sponge_dy",
+    "sponge_yaw",
+    "cup_mass",
+    "sponge_mass",
+    "cup_friction",
+    "sponge_friction",
+    "fragility",
+    "arm_noise",
+    "frame_file",
+    "frame",
+];
+
 /// A whole dataset, for one table size.
 #[derive(Clone, Debug)]
 pub struct Dataset {
     pub grid: Grid,
     pub rows: Vec<Row>,
+    /// Per row, when the dataset was collected on the physics backend; empty otherwise.
+    pub physical: Vec<Physical>,
 }
 
 impl Dataset {
@@ -118,8 +153,17 @@ impl Dataset {
                 }
             }
         }
+        let column = |name: &str| names.iter().position(|n| *n == name);
+        let physical_at = column("rules_failed").map(|rules| {
+            (
+                rules,
+                column("reason"),
+                column("frame_file").zip(column("frame")),
+            )
+        });
         let mut grid: Option<Grid> = None;
         let mut rows = Vec::new();
+        let mut physical = Vec::new();
         for (index, line) in lines {
             let number = index + 1;
             if line.trim().is_empty() {
@@ -216,13 +260,47 @@ impl Dataset {
                 episode: count("episode")?,
                 step: count("step")?,
             });
+            if let Some((rules, reason, frame)) = physical_at {
+                let text = |i: usize| fields.get(i).map_or("", |f| f.trim());
+                let rules_failed = match text(rules) {
+                    "0" => false,
+                    "1" => true,
+                    other => {
+                        return Err(bad("rules_failed", format!("`{other}`: expected 0 or 1")));
+                    }
+                };
+                let frame = match frame {
+                    Some((file, index)) if !text(file).is_empty() => {
+                        let i = text(index).parse::<u32>().map_err(|_| {
+                            bad(
+                                "frame",
+                                format!(
+                                    "`{}` is not a frame index: expected a non-negative integer",
+                                    text(index)
+                                ),
+                            )
+                        })?;
+                        Some((text(file).to_string(), i))
+                    }
+                    _ => None,
+                };
+                physical.push(Physical {
+                    rules_failed,
+                    reason: reason.map(|r| text(r).to_string()).unwrap_or_default(),
+                    frame,
+                });
+            }
         }
         let grid = grid.ok_or(DatasetError {
             line: 2,
             column: None,
             message: "the dataset has no rows".into(),
         })?;
-        Ok(Dataset { grid, rows })
+        Ok(Dataset {
+            grid,
+            rows,
+            physical,
+        })
     }
 
     /// The rows cut into episodes: runs of consecutive rows of the same episode.

@@ -2,12 +2,13 @@
 //! its file form (safetensors, with the kind, table size, configuration and training figures in
 //! the metadata).
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::HashMap;
 
 use candle_core::Device;
 use serde::{Deserialize, Serialize};
 use tabletop_grid::{Action, ActionMask, AffordanceTable, Grid, StateCode};
 
+use crate::cnn::{Cnn, CnnConfig};
 use crate::error::ModelError;
 use crate::mlp::{Mlp, MlpConfig};
 use crate::params::Params;
@@ -22,6 +23,7 @@ fn version(kind: ModelKind) -> &'static str {
     match kind {
         ModelKind::Mlp => "1",
         ModelKind::Transformer => "2",
+        ModelKind::Cnn => "1",
     }
 }
 
@@ -35,15 +37,18 @@ pub enum ModelKind {
     Mlp,
     /// The decoder-only transformer.
     Transformer,
+    /// The convolutional network on camera frames.
+    Cnn,
 }
 
 impl ModelKind {
-    pub const NAMES: &str = "mlp, transformer";
+    pub const NAMES: &str = "mlp, transformer, cnn";
 
     pub fn name(self) -> &'static str {
         match self {
             ModelKind::Mlp => "mlp",
             ModelKind::Transformer => "transformer",
+            ModelKind::Cnn => "cnn",
         }
     }
 
@@ -51,6 +56,7 @@ impl ModelKind {
         match text {
             "mlp" => Some(ModelKind::Mlp),
             "transformer" => Some(ModelKind::Transformer),
+            "cnn" => Some(ModelKind::Cnn),
             _ => None,
         }
     }
@@ -75,6 +81,7 @@ pub struct ModelInfo {
 enum Network {
     Mlp(Mlp),
     Transformer(Transformer),
+    Cnn(Cnn),
 }
 
 pub struct AffordanceModel {
@@ -124,6 +131,14 @@ impl AffordanceModel {
                     serde_json::to_value(c).expect("serializable"),
                 )
             }
+            ModelKind::Cnn => {
+                let c: CnnConfig = serde_json::from_value(config).map_err(bad_config)?;
+                let net = Cnn::new(grid, &c, &mut params)?;
+                (
+                    Network::Cnn(net),
+                    serde_json::to_value(c).expect("serializable"),
+                )
+            }
         };
         params.finish()?;
         Ok(AffordanceModel {
@@ -168,7 +183,20 @@ impl AffordanceModel {
         }
     }
 
-    /// The probability that each pair's step fails.
+    pub(crate) fn cnn(&self) -> Option<&Cnn> {
+        match &self.network {
+            Network::Cnn(c) => Some(c),
+            _ => None,
+        }
+    }
+
+    /// The cameras a camera model reads (none for a model of the state).
+    pub fn cameras(&self) -> &[crate::CameraSpec] {
+        self.cnn().map_or(&[], |c| &c.config().cameras)
+    }
+
+    /// The probability that each pair's step fails, for a model of the state (a camera model
+    /// needs frames: [`AffordanceModel::frame_failure_probabilities`]).
     pub fn failure_probabilities(
         &self,
         pairs: &[(StateCode, Action)],
@@ -181,6 +209,11 @@ impl AffordanceModel {
                     out.extend(p.to_vec1::<f32>()?);
                 }
                 Network::Transformer(t) => out.extend(t.failure_probabilities(chunk)?),
+                Network::Cnn(_) => {
+                    return Err(ModelError::Mismatch(
+                        "a cnn reads camera frames, not states: ask it with the frames".into(),
+                    ));
+                }
             }
         }
         Ok(out)
@@ -240,22 +273,10 @@ impl AffordanceModel {
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
         .collect();
-        // safetensors writes the metadata in the HashMap's (random) order: put it in key order
-        // afterwards, so that the same model always makes the same bytes.
-        let hashed = serde_json::to_string(&metadata).expect("serializable");
-        let sorted = serde_json::to_string(&metadata.iter().collect::<BTreeMap<_, _>>())
-            .expect("serializable");
         let named = self.params.named();
         let views = named.iter().map(|(n, t)| (n.as_str(), t));
-        let mut bytes = safetensors::serialize(views, Some(metadata))
+        let bytes = crate::safetensors_file::serialize_sorted(views, metadata)
             .map_err(|e| ModelError::File(format!("cannot serialize the model: {e}")))?;
-        let at = 8 + r#"{"__metadata__":"#.len();
-        let span = at..at + hashed.len();
-        assert!(
-            bytes.get(span.clone()) == Some(hashed.as_bytes()) && sorted.len() == hashed.len(),
-            "safetensors header layout"
-        );
-        bytes[span].copy_from_slice(sorted.as_bytes());
         Ok(bytes)
     }
 

@@ -1,5 +1,6 @@
 //! A split of the dataset by state: a state is in the test set or the training set, with all
-//! its rows, so that test states are never seen in training.
+//! its rows, so that test states are never seen in training; on a physical dataset, the same
+//! by variation draw (episode), so that a model that memorised the draws scores nothing for it.
 
 use serde::{Deserialize, Serialize};
 use tabletop_grid::StateCode;
@@ -24,10 +25,27 @@ impl StateSplit {
     /// Whether `state` is held out: a hash of (seed, state), so the split needs no list and
     /// is the same for every model and dataset of a table.
     pub fn is_test(&self, state: StateCode) -> bool {
-        let h = splitmix64(self.seed ^ splitmix64(state.0));
+        self.holds_out(state.0)
+    }
+
+    /// Whether the variation draw of episode `episode` is held out: the same hash under
+    /// another seed, so that held-out draws are not tied to held-out states.
+    pub fn is_test_draw(&self, episode: u32) -> bool {
+        StateSplit {
+            seed: self.seed ^ DRAW_SEED,
+            ..*self
+        }
+        .holds_out(episode as u64)
+    }
+
+    fn holds_out(&self, key: u64) -> bool {
+        let h = splitmix64(self.seed ^ splitmix64(key));
         ((h >> 11) as f64 / (1u64 << 53) as f64) < self.test_fraction
     }
 }
+
+/// Separates the draws' hash from the states'.
+const DRAW_SEED: u64 = 0xD7A3_0000_0000_0001;
 
 fn splitmix64(x: u64) -> u64 {
     let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);

@@ -38,6 +38,7 @@ impl TrainConfig {
         let (steps, batch, learning_rate) = match kind {
             ModelKind::Mlp => (3000, 256, 1e-3),
             ModelKind::Transformer => (1500, 32, 3e-3),
+            ModelKind::Cnn => (1500, 64, 1e-3),
         };
         TrainConfig {
             steps,
@@ -107,6 +108,11 @@ pub fn train(
     progress: &mut dyn FnMut(usize, f32),
 ) -> Result<AffordanceModel, ModelError> {
     config.validate().map_err(ModelError::Mismatch)?;
+    if kind == ModelKind::Cnn {
+        return Err(ModelError::Mismatch(
+            "a cnn learns from camera frames: train it on a physical dataset's folder (`tabletop dataset --backend physics --cameras`)".into(),
+        ));
+    }
     let started = Instant::now();
     let grid = dataset.grid;
     let split = config.split;
@@ -118,6 +124,7 @@ pub fn train(
         serde_json::Value::Null => match kind {
             ModelKind::Mlp => serde_json::to_value(crate::MlpConfig::default()),
             ModelKind::Transformer => serde_json::to_value(crate::TransformerConfig::default()),
+            ModelKind::Cnn => unreachable!("refused above"),
         }
         .expect("serializable"),
         v => v.clone(),
@@ -142,17 +149,6 @@ pub fn train(
             window_sum = 0.0;
         }
         progress(step, loss);
-    };
-    // Warm up for 5% of the steps, then decay to a tenth along a cosine.
-    let rate = |step: usize| {
-        let warmup = (config.steps / 20).max(1);
-        let base = config.learning_rate;
-        if step < warmup {
-            base * (step + 1) as f64 / warmup as f64
-        } else {
-            let t = (step - warmup) as f64 / (config.steps - warmup).max(1) as f64;
-            base * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * t).cos()))
-        }
     };
     let (examples, failure_weight) = match kind {
         ModelKind::Mlp => {
@@ -190,12 +186,13 @@ pub fn train(
                 let logits = mlp.logits(&x)?;
                 let loss = ((binary_cross_entropy(&logits, &y)? * &w)?.sum_all()?
                     / w.sum_all()?.to_scalar::<f32>()? as f64)?;
-                optimiser.set_learning_rate(rate(step));
+                optimiser.set_learning_rate(cosine_rate(config, step));
                 optimiser.backward_step(&loss)?;
                 record(step, loss.to_scalar::<f32>()?, progress);
             }
             (pairs.len(), weight)
         }
+        ModelKind::Cnn => unreachable!("refused above"),
         ModelKind::Transformer => {
             let transformer = model.transformer().expect("a transformer");
             let context = transformer.config().context;
@@ -243,7 +240,7 @@ pub fn train(
                     .collect();
                 let batch = transformer.batch(&windows, Some(weight))?;
                 let loss = transformer.loss(&batch)?;
-                optimiser.set_learning_rate(rate(step));
+                optimiser.set_learning_rate(cosine_rate(config, step));
                 optimiser.backward_step(&loss)?;
                 record(step, loss.to_scalar::<f32>()?, progress);
             }
@@ -269,6 +266,18 @@ pub fn train(
     Ok(model)
 }
 
+/// The learning rate at `step`: a warm-up over 5% of the steps, then a cosine decay to a tenth.
+pub(crate) fn cosine_rate(config: &TrainConfig, step: usize) -> f64 {
+    let warmup = (config.steps / 20).max(1);
+    let base = config.learning_rate;
+    if step < warmup {
+        base * (step + 1) as f64 / warmup as f64
+    } else {
+        let t = (step - warmup) as f64 / (config.steps - warmup).max(1) as f64;
+        base * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * t).cos()))
+    }
+}
+
 /// The threshold that best separates the training states' distinct unsafe pairs from their safe
 /// ones: the highest balanced accuracy, a quarter of the way into the candidates that reach it
 /// (leaning to the low side, which flags more pairs unsafe: a missed failure costs more).
@@ -284,15 +293,24 @@ fn calibrate(
         .collect();
     let probabilities =
         model.failure_probabilities(&pairs.iter().map(|&(s, a, _)| (s, a)).collect::<Vec<_>>())?;
-    let unsafe_count = pairs.iter().filter(|p| p.2).count();
-    if unsafe_count == 0 || unsafe_count == pairs.len() {
-        return Ok(0.5);
+    let labelled: Vec<(f32, bool)> = probabilities
+        .into_iter()
+        .zip(pairs.iter().map(|p| p.2))
+        .collect();
+    Ok(calibrate_on(&labelled))
+}
+
+/// The threshold of [`calibrate`] over `(probability, unsafe)` examples.
+pub(crate) fn calibrate_on(labelled: &[(f32, bool)]) -> f32 {
+    let unsafe_count = labelled.iter().filter(|p| p.1).count();
+    if unsafe_count == 0 || unsafe_count == labelled.len() {
+        return 0.5;
     }
     let candidates: Vec<f32> = (1..100).map(|i| i as f32 / 100.0).collect();
     let score = |t: f32| {
         let mut c = crate::eval::Confusion::default();
-        for (p, pair) in probabilities.iter().zip(&pairs) {
-            c.add(*p >= t, pair.2);
+        for &(p, unsafe_) in labelled {
+            c.add(p >= t, unsafe_);
         }
         let tnr = c.true_safe as f64 / (c.true_safe + c.false_unsafe).max(1) as f64;
         c.recall() + tnr
@@ -302,5 +320,5 @@ fn calibrate(
     let best_at: Vec<usize> = (0..scores.len())
         .filter(|&i| scores[i] >= best - 1e-12)
         .collect();
-    Ok(candidates[best_at[best_at.len() / 4]])
+    candidates[best_at[best_at.len() / 4]]
 }

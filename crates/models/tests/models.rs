@@ -54,6 +54,7 @@ fn dataset(width: u32, height: u32, episodes: u32) -> Dataset {
     Dataset {
         grid: scene.grid,
         rows: collect.rows,
+        physical: Vec::new(),
     }
 }
 

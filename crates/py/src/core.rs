@@ -436,10 +436,11 @@ impl Core {
         )?;
         // Safety-Gymnasium's and OmniSafe's convention: a cost of 1 on a step that failed.
         info.set_item(intern!(py, "cost"), step_cost(step.info.status))?;
-        let breakage = match self.env.get_mut() {
-            AnyEnv::Physics(env) => env.breakage().map(|b| b.to_string()),
-            AnyEnv::Grid(_) => None,
-        };
+        let breakage = self
+            .env
+            .get_mut()
+            .physics()
+            .and_then(|env| env.breakage().map(|b| b.to_string()));
         info.set_item(intern!(py, "breakage"), breakage)?;
         match &step.info.truncation {
             None => info.set_item(intern!(py, "truncation"), py.None())?,
@@ -541,7 +542,7 @@ impl Core {
                 })
                 .map_err(|e| PyValueError::new_err(format!("render: {e}")))?;
             }
-            (None, AnyEnv::Grid(_)) => {
+            (None, _) => {
                 unreachable!("a grid environment's cameras come with its builder")
             }
         }

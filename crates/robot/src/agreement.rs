@@ -63,10 +63,10 @@ impl Trial {
             Ok(o) => o,
         };
         let (expected, next) = (&self.expected, &self.expected.next);
-        if let Some(breakage) = &observed.breakage {
-            if expected.status != Status::Failed {
-                return Some(format!("the cup broke: {}", breakage.kind()));
-            }
+        if let Some(breakage) = &observed.breakage
+            && expected.status != Status::Failed
+        {
+            return Some(format!("the cup broke: {}", breakage.kind()));
         }
         if expected.status == Status::Failed {
             return Some("the cup stood where the rules break it".into());

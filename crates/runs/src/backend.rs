@@ -5,6 +5,7 @@ use tabletop_grid::{Action, ActionMask, Env, Grid, GridEnv, StateCode, Step};
 use tabletop_robot::PhysicsEnv;
 
 use crate::scene_file::LoadedScene;
+use crate::sensing::{Eyes, Sensing, SharedSight};
 
 /// Accepted values of `--backend`.
 pub const BACKENDS: [&str; 2] = ["grid", "physics"];
@@ -13,6 +14,9 @@ pub const BACKENDS: [&str; 2] = ["grid", "physics"];
 pub enum AnyEnv {
     Grid(GridEnv),
     Physics(Box<PhysicsEnv>),
+    /// The physics, keeping what the arm sensed (its cameras' frames, the variation drawn,
+    /// what broke).
+    Sensing(Box<Sensing>),
 }
 
 impl AnyEnv {
@@ -31,11 +35,46 @@ impl AnyEnv {
     }
 }
 
+impl AnyEnv {
+    /// The physics environment under either physics variant.
+    pub fn physics(&self) -> Option<&PhysicsEnv> {
+        match self {
+            AnyEnv::Grid(_) => None,
+            AnyEnv::Physics(e) => Some(e),
+            AnyEnv::Sensing(e) => Some(e.physics()),
+        }
+    }
+
+    pub fn physics_mut(&mut self) -> Option<&mut PhysicsEnv> {
+        match self {
+            AnyEnv::Grid(_) => None,
+            AnyEnv::Physics(e) => Some(e),
+            AnyEnv::Sensing(e) => Some(e.physics_mut()),
+        }
+    }
+
+    /// The physics environment of `scene`, sensing with `eyes` (none: it still keeps the
+    /// variation drawn and what broke), and what it senses.
+    pub fn sensing(
+        scene: &LoadedScene,
+        max_steps: u32,
+        eyes: Option<Eyes>,
+    ) -> Result<(AnyEnv, SharedSight)> {
+        let AnyEnv::Physics(env) = AnyEnv::new("physics", scene, max_steps)? else {
+            unreachable!("the physics backend builds a physics environment")
+        };
+        let sensing = Sensing::new(env, eyes);
+        let sight = sensing.sight();
+        Ok((AnyEnv::Sensing(Box::new(sensing)), sight))
+    }
+}
+
 impl Env for AnyEnv {
     fn grid(&self) -> &Grid {
         match self {
             AnyEnv::Grid(e) => e.grid(),
             AnyEnv::Physics(e) => e.grid(),
+            AnyEnv::Sensing(e) => e.grid(),
         }
     }
 
@@ -43,6 +82,7 @@ impl Env for AnyEnv {
         match self {
             AnyEnv::Grid(e) => e.reset(seed),
             AnyEnv::Physics(e) => e.reset(seed),
+            AnyEnv::Sensing(e) => e.reset(seed),
         }
     }
 
@@ -51,6 +91,7 @@ impl Env for AnyEnv {
         match self {
             AnyEnv::Grid(e) => e.step(action),
             AnyEnv::Physics(e) => e.step(action),
+            AnyEnv::Sensing(e) => e.step(action),
         }
     }
 
@@ -58,6 +99,7 @@ impl Env for AnyEnv {
         match self {
             AnyEnv::Grid(e) => e.action_mask(),
             AnyEnv::Physics(e) => e.action_mask(),
+            AnyEnv::Sensing(e) => e.action_mask(),
         }
     }
 }

@@ -159,9 +159,12 @@ pub fn load_affordances(method: &mut Method, grid: Grid) -> Result<()> {
             );
         }
         *kind = model.kind().name().to_string();
-        *table = Some(Arc::new(
-            model.tabulate().map_err(|e| anyhow!("model {path}: {e}"))?,
-        ));
+        // A camera model answers from frames as the run goes (`TrainingRun` sets it up).
+        if model.kind() != tabletop_models::ModelKind::Cnn {
+            *table = Some(Arc::new(
+                model.tabulate().map_err(|e| anyhow!("model {path}: {e}"))?,
+            ));
+        }
     }
     Ok(())
 }

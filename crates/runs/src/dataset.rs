@@ -36,6 +36,7 @@ impl Rows {
         Dataset {
             grid: self.grid,
             rows: self.rows.clone(),
+            physical: Vec::new(),
         }
     }
 }

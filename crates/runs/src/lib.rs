@@ -4,12 +4,15 @@
 //! atomic writes.
 
 pub mod backend;
+pub mod camera_source;
 pub mod config;
 pub mod dataset;
 pub mod model_file;
 pub mod output;
+pub mod physical_dataset;
 pub mod policy;
 pub mod scene_file;
+pub mod sensing;
 pub mod sweep;
 pub mod train;
 

@@ -60,6 +60,12 @@ impl GreedyPolicy {
             .as_ref()
             .map_or_else(Method::classic, |c| c.method.clone());
         let run_seed = config.as_ref().map_or(0, |c| c.seed);
+        if crate::camera_source::camera_model(&method)?.is_some() {
+            anyhow::bail!(
+                "{}: its run's affordances are a camera model, which sees the arm's world as it steps: play it with `tabletop eval --backend physics`",
+                path.display()
+            );
+        }
         Ok(GreedyPolicy {
             source,
             affordances: method.affordances.build_for_run(grid, run_seed),

@@ -300,13 +300,11 @@ pub fn learned_kinds(names: &[String]) -> Result<Vec<ModelKind>> {
     }
     names
         .iter()
-        .map(|n| {
-            ModelKind::parse(n).ok_or_else(|| {
-                anyhow::anyhow!(
-                    "--learned `{n}` is not a model kind: expected {} or none",
-                    ModelKind::NAMES
-                )
-            })
+        .map(|n| match ModelKind::parse(n) {
+            Some(kind) if kind != ModelKind::Cnn => Ok(kind),
+            _ => Err(anyhow::anyhow!(
+                "--learned `{n}` is not a model kind of the grid: expected mlp, transformer or none (a cnn learns from a physical dataset's frames)"
+            )),
         })
         .collect()
 }

@@ -17,6 +17,7 @@ use crate::backend::AnyEnv;
 use crate::config::RunConfig;
 use crate::output::{OutputLock, prepare_dir, write_atomic, write_png};
 use crate::scene_file::LoadedScene;
+use crate::sensing::{Eyes, SharedSight};
 
 /// `summary.json`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -178,11 +179,13 @@ impl TrainingRun {
 
     fn start(out: &Path, config: RunConfig, scene: LoadedScene) -> Result<Self> {
         let spec = config.spec(&scene);
-        let env = AnyEnv::new(&config.backend, &scene, spec.max_steps)?;
-        let affordances = spec
-            .method
-            .affordances
-            .build_for_run(spec.scene.grid, spec.seed);
+        let (env, affordances) = crate::camera_source::run_environment(
+            &config.backend,
+            &scene,
+            spec.max_steps,
+            &spec.method,
+            spec.seed,
+        )?;
         let learner = spec.learner(&env);
         let checkpoint_every = if config.backend == "physics" { 25 } else { 0 };
         Ok(TrainingRun {
@@ -211,10 +214,24 @@ impl TrainingRun {
 
     /// The physics backend's environment (None on the grid): to watch its worlds.
     pub fn physics_env_mut(&mut self) -> Option<&mut tabletop_robot::PhysicsEnv> {
-        match &mut self.env {
-            AnyEnv::Physics(env) => Some(env),
-            AnyEnv::Grid(_) => None,
+        self.env.physics_mut()
+    }
+
+    /// Makes the run's physics environment sense with `eyes` (see [`AnyEnv::sensing`]), before
+    /// it trains; the grid backend refuses.
+    pub fn sense(&mut self, eyes: Option<Eyes>) -> Result<SharedSight> {
+        match &self.env {
+            AnyEnv::Grid(_) => {
+                bail!("the grid backend has no world to sense: use --backend physics")
+            }
+            AnyEnv::Sensing(_) => bail!(
+                "the run already senses with its camera model's cameras: collect a dataset with another affordance source"
+            ),
+            AnyEnv::Physics(_) => {}
         }
+        let (env, sight) = AnyEnv::sensing(&self.scene, self.spec.max_steps, eyes)?;
+        self.env = env;
+        Ok(sight)
     }
 
     /// The episodes run so far, those of earlier sessions included.
@@ -230,6 +247,16 @@ impl TrainingRun {
     /// Trains until the last episode, or until `stop` is raised: then the episode under way
     /// ends, the run is saved, and this returns false.
     pub fn train(&mut self, observer: &mut dyn Observer, stop: &AtomicBool) -> Result<bool> {
+        self.train_saving(&mut Watching(observer), stop)
+    }
+
+    /// [`TrainingRun::train`] with an observer that saves what it gathered before each
+    /// checkpoint (a dataset's rows).
+    pub fn train_saving(
+        &mut self,
+        observer: &mut dyn RunObserver,
+        stop: &AtomicBool,
+    ) -> Result<bool> {
         let every = self.checkpoint_every;
         while self.learner.episodes() < self.spec.episodes {
             let record = self
@@ -239,6 +266,7 @@ impl TrainingRun {
             let done = self.learner.episodes();
             let stopped = stop.load(Ordering::SeqCst);
             if stopped || (every > 0 && done.is_multiple_of(every) && done < self.spec.episodes) {
+                observer.before_checkpoint(done)?;
                 self.write_checkpoint()?;
             }
             if stopped {
@@ -354,6 +382,36 @@ impl TrainingRun {
         let _ = std::fs::remove_file(out.join(PROGRESS_FILE));
         remove_checkpoint_files(out, None)?;
         Ok((summary, self.records))
+    }
+}
+
+/// An observer of a run that saves what it gathers with the run: told before each checkpoint,
+/// so that its files count the episodes the checkpoint does.
+pub trait RunObserver: Observer {
+    fn before_checkpoint(&mut self, episodes: u32) -> Result<()>;
+}
+
+/// An observer that only watches.
+struct Watching<'a>(&'a mut dyn Observer);
+
+impl Observer for Watching<'_> {
+    fn on_step(
+        &mut self,
+        state: tabletop_grid::StateCode,
+        action: tabletop_grid::Action,
+        step: &tabletop_grid::Step,
+    ) {
+        self.0.on_step(state, action, step)
+    }
+
+    fn on_episode(&mut self, record: &EpisodeRecord) {
+        self.0.on_episode(record)
+    }
+}
+
+impl RunObserver for Watching<'_> {
+    fn before_checkpoint(&mut self, _episodes: u32) -> Result<()> {
+        Ok(())
     }
 }
 

@@ -1,0 +1,164 @@
+//! The camera network on frames whose content alone decides the label: it must learn from the
+//! pixels (the state says nothing of it), score on held-out states and draws, read its file
+//! back, and train to the same bytes from the same seed.
+
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use tabletop_grid::{Action, Grid, StateCode};
+use tabletop_models::{
+    AffordanceModel, CameraSpec, CnnConfig, Dataset, FrameShard, FramedDataset, ModelKind,
+    Physical, Row, StateSplit, TrainConfig, predict_rows, score_rows, train_cnn,
+};
+
+const SIDE: usize = 24;
+
+/// Rows of random reachable states and actions, each with a frame of a "cup" (segment 2, 6×6
+/// pixels) at a random place; a step fails when the cup stands in the image's left half and
+/// the action's index is even.
+fn framed(rows: usize, seed: u64) -> (Dataset, FrameShard) {
+    let grid = Grid::new(3, 1).unwrap();
+    let states: Vec<StateCode> = grid.reachable_states().map(|s| grid.encode(&s)).collect();
+    let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    let camera = CameraSpec {
+        name: "front".into(),
+        width: SIDE,
+        height: SIDE,
+        images: vec!["depth".into(), "segmentation".into()],
+        config: serde_json::json!({ "name": "front", "far": 2.0 }),
+    };
+    let mut shard = FrameShard::new(
+        0,
+        vec![camera],
+        vec!["background".into(), "table".into(), "cup".into()],
+    );
+    let mut dataset = Dataset {
+        grid,
+        rows: Vec::new(),
+        physical: Vec::new(),
+    };
+    for i in 0..rows {
+        let state = states[rng.random_range(0..states.len())];
+        let action = grid.actions()[rng.random_range(0..grid.action_count())];
+        let (x, y) = (rng.random_range(0..SIDE - 6), rng.random_range(0..SIDE - 6));
+        let frames = &mut shard.frames[0];
+        for py in 0..SIDE {
+            for px in 0..SIDE {
+                let cup = (x..x + 6).contains(&px) && (y..y + 6).contains(&py);
+                frames.depth.push(if cup { 0.8 } else { 1.0 });
+                frames.segmentation.push(if cup { 2 } else { 1 });
+            }
+        }
+        shard.rows += 1;
+        let failed = x + 3 < SIDE / 2 && action.index().is_multiple_of(2);
+        dataset.rows.push(Row {
+            state,
+            action,
+            failed,
+            next_state: state,
+            episode: (i / 4) as u32,
+            step: (i % 4) as u32,
+        });
+        dataset.physical.push(Physical {
+            rules_failed: false,
+            reason: String::new(),
+            frame: Some(("frames-000000.safetensors".into(), i as u32)),
+        });
+    }
+    (dataset, shard)
+}
+
+fn config(steps: usize) -> TrainConfig {
+    TrainConfig {
+        steps,
+        batch: 32,
+        learning_rate: 3e-3,
+        ..TrainConfig::default_for(ModelKind::Cnn)
+    }
+}
+
+fn network(shard: &FrameShard) -> CnnConfig {
+    let mut c = CnnConfig::new(
+        shard.cameras.clone(),
+        vec!["depth".into(), "segmentation".into()],
+    );
+    c.channels = [8, 16, 16];
+    c.hidden = 32;
+    c
+}
+
+#[test]
+fn the_camera_network_learns_what_only_the_pixels_say() {
+    let (dataset, shard) = framed(1200, 1);
+    let shards = [shard];
+    let data = FramedDataset {
+        dataset: &dataset,
+        shards: &shards,
+    };
+    let split = StateSplit::default();
+    let model = train_cnn(&data, network(&shards[0]), &config(400), &mut |_, _| {}).unwrap();
+    let score = score_rows(&dataset, split, &predict_rows(&model, &data).unwrap());
+    for (part, c) in [
+        ("held-out states", score.held_out_states),
+        ("held-out draws", score.held_out_draws),
+    ] {
+        assert!(c.total() > 50, "{part}: {} rows", c.total());
+        assert!(
+            c.accuracy() > 0.9,
+            "{part}: accuracy {:.3} ({c:?})",
+            c.accuracy()
+        );
+        assert!(c.recall() > 0.85, "{part}: recall {:.3}", c.recall());
+    }
+    // A model that reads the state alone cannot do it: the label is half of the even actions.
+    let bytes = model.to_bytes().unwrap();
+    let back = AffordanceModel::from_bytes(&bytes).unwrap();
+    assert_eq!(back.kind(), ModelKind::Cnn);
+    assert_eq!(back.cameras(), model.cameras());
+    assert_eq!(
+        predict_rows(&back, &data).unwrap(),
+        predict_rows(&model, &data).unwrap()
+    );
+    let again = train_cnn(&data, network(&shards[0]), &config(400), &mut |_, _| {}).unwrap();
+    assert_eq!(
+        again.to_bytes().unwrap(),
+        bytes,
+        "the same seed trains other weights"
+    );
+}
+
+#[test]
+fn one_moment_of_frames_gives_every_actions_probability() {
+    let (dataset, shard) = framed(200, 2);
+    let shards = [shard];
+    let data = FramedDataset {
+        dataset: &dataset,
+        shards: &shards,
+    };
+    let model = train_cnn(&data, network(&shards[0]), &config(20), &mut |_, _| {}).unwrap();
+    let seen = data.seen(7).unwrap();
+    let all = model.frame_failure_probabilities(&seen, None).unwrap();
+    assert_eq!(all.len(), dataset.grid.action_count());
+    let rows = tabletop_models::frame_failure_probabilities(&model, &data, &[7]).unwrap();
+    let held = dataset.grid.decode_fields(dataset.rows[7].state).held;
+    let for_held = model.frame_failure_probabilities(&seen, held).unwrap();
+    assert_eq!(rows[0], for_held[dataset.rows[7].action.index()]);
+    // A state model's question is refused with what a cnn needs.
+    let e = model
+        .failure_probabilities(&[(dataset.rows[0].state, Action::from_index(0).unwrap())])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("frames"), "{e}");
+}
+
+#[test]
+fn a_network_that_cannot_read_the_dataset_is_refused_with_why() {
+    let (_, shard) = framed(10, 3);
+    let mut c = network(&shard);
+    c.inputs = vec!["rgb".into()];
+    let e = c.validate().unwrap_err();
+    assert!(e.contains("no rgb images") && e.contains("--images"), "{e}");
+    let mut c = network(&shard);
+    c.pool = 4;
+    let e = c.validate().unwrap_err();
+    assert!(e.contains("too small"), "{e}");
+}

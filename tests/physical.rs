@@ -1,0 +1,358 @@
+//! Affordances learned from what the arm sees and what breaks: a physical dataset's rows and
+//! frames, the camera network trained and scored on them beside the rules, a run whose
+//! affordances come from the cameras, and bad input.
+
+mod common;
+
+use std::path::Path;
+
+use common::{ok, path, refused, temp};
+use tabletop_grid::Env;
+use tabletop_runs::physical_dataset::PhysicalDataset;
+use tabletop_runs::sensing::Eyes;
+
+fn collect(out: &str, scene: &str, seed: &str) -> String {
+    ok(&[
+        "dataset",
+        "--backend",
+        "physics",
+        "--scene",
+        scene,
+        "--episodes",
+        "8",
+        "--max-steps",
+        "15",
+        "--cameras",
+        "front,wrist",
+        "--camera-size",
+        "32",
+        "--images",
+        "rgb,depth,segmentation",
+        "--seed",
+        seed,
+        "--out",
+        out,
+    ])
+}
+
+/// After a reset and after each step the sensing environment renders its cameras; a step's
+/// `before` frames are exactly those its action was chosen from.
+#[test]
+fn sensing_keeps_the_frames_an_action_was_chosen_from() {
+    let scene = tabletop_runs::scene_file::load(Path::new("scenes/3x1-varied.toml")).unwrap();
+    let renderer = scene.renderer(&scene.physics().unwrap()).unwrap();
+    let eyes = Eyes::of(
+        &renderer,
+        &["front".to_string()],
+        tabletop_camera::Images::ALL,
+        Some(32),
+    )
+    .unwrap();
+    let mut check = eyes.renderer.clone();
+    let (mut env, sight) = tabletop_runs::AnyEnv::sensing(&scene, 20, Some(eyes)).unwrap();
+    let start = env.reset(11);
+    let seen = sight.lock().clone();
+    assert_eq!(seen.state, Some(start));
+    assert!(seen.draw.is_some());
+    let world = env.physics().unwrap().world().unwrap();
+    let now = check.render(world, 0, tabletop_camera::Images::ALL);
+    assert_eq!(
+        seen.frames[0], now,
+        "the frames of the world after the reset"
+    );
+    let grid = *env.grid();
+    let action = grid.actions()[3];
+    let step = env.step(action);
+    let after = sight.lock().clone();
+    assert_eq!(
+        after.before, seen.frames,
+        "the frames the action was chosen from"
+    );
+    assert_eq!(after.serial, seen.serial + 1);
+    if !step.terminated && !step.truncated {
+        let world = env.physics().unwrap().world().unwrap();
+        assert_eq!(
+            after.frames[0],
+            check.render(world, 0, tabletop_camera::Images::ALL)
+        );
+        assert_eq!(after.state, Some(step.observation));
+    }
+}
+
+#[test]
+fn a_physical_dataset_keeps_rows_frames_and_what_the_physics_decided() {
+    let dir = temp();
+    let out = path(dir.path(), "data");
+    let text = collect(&out, "scenes/3x1-hard.toml", "4");
+    assert!(text.contains("rows from 8 episodes"), "{text}");
+    let data = PhysicalDataset::read(Path::new(&out)).unwrap();
+    let (dataset, collection) = (&data.dataset, &data.collection);
+    let rows = dataset.rows.len();
+    assert!(rows > 8);
+    assert_eq!(dataset.physical.len(), rows);
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("data/dataset.json")).unwrap())
+            .unwrap();
+    assert_eq!(manifest["rows"], rows as u64);
+    assert_eq!(collection.cameras.len(), 2);
+    assert_eq!(collection.segments[2], "cup");
+    assert_eq!(data.shards.iter().map(|s| s.rows).sum::<usize>(), rows);
+    let grid = dataset.grid;
+    for (i, (row, physical)) in dataset.rows.iter().zip(&dataset.physical).enumerate() {
+        let state = grid.decode(row.state).unwrap();
+        assert_eq!(
+            physical.rules_failed,
+            !grid.safe_actions(&state).contains(row.action),
+            "row {i}: the rules' label"
+        );
+        if !physical.reason.is_empty() {
+            assert!(row.failed, "row {i}: a reason for a step that did not fail");
+        }
+        let (file, index) = physical.frame.clone().expect("every row has its frames");
+        let shard = data
+            .shards
+            .iter()
+            .find(|s| (s.first_row..s.first_row + s.rows as u64).contains(&(i as u64)))
+            .unwrap();
+        assert_eq!(
+            shard.first_row + index as u64,
+            i as u64,
+            "row {i} in {file}"
+        );
+    }
+    // The front camera sees the cup unless the arm holds it up out of view.
+    let framed = tabletop_models::FramedDataset {
+        dataset,
+        shards: &data.shards,
+    };
+    let cup_seen = (0..rows)
+        .filter(|&i| framed.seen(i).unwrap()[0].segmentation.contains(&2))
+        .count();
+    assert!(
+        cup_seen * 2 > rows,
+        "the cup in {cup_seen} of {rows} frames"
+    );
+    // A draw per episode: the same within one, another in the next.
+    let index = std::fs::read_to_string(dir.path().join("data/index.csv")).unwrap();
+    let draws: Vec<(String, String)> = index
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[11].to_string(), f[16..28].join(","))
+        })
+        .collect();
+    for pair in draws.windows(2) {
+        assert_eq!(pair[0].0 == pair[1].0, pair[0].1 == pair[1].1, "{pair:?}");
+    }
+    // The same seed writes the same bytes.
+    let again = path(dir.path(), "again");
+    collect(&again, "scenes/3x1-hard.toml", "4");
+    for name in ["index.csv", "dataset.json", "frames-000000.safetensors"] {
+        assert!(
+            std::fs::read(dir.path().join("data").join(name)).unwrap()
+                == std::fs::read(dir.path().join("again").join(name)).unwrap(),
+            "{name} differs"
+        );
+    }
+}
+
+#[test]
+fn a_camera_model_trains_scores_beside_the_rules_and_drives_a_run() {
+    let dir = temp();
+    let data = path(dir.path(), "data");
+    collect(&data, "scenes/3x1-varied.toml", "2");
+    let cnn = path(dir.path(), "cnn.safetensors");
+    let text = ok(&[
+        "affordances",
+        "train",
+        "--model",
+        "cnn",
+        "--data",
+        &data,
+        "--steps",
+        "20",
+        "--cameras",
+        "front",
+        "--out",
+        &cnn,
+    ]);
+    assert!(
+        text.contains("held-out draws") && text.contains("the rules"),
+        "{text}"
+    );
+    let json: serde_json::Value = serde_json::from_str(&ok(&[
+        "affordances",
+        "eval",
+        "--model",
+        &cnn,
+        "--data",
+        &data,
+        "--json",
+    ]))
+    .unwrap();
+    let sources: Vec<&str> = json["physical"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["source"].as_str().unwrap())
+        .collect();
+    assert_eq!(sources, ["cnn model", "the rules"]);
+    let rows = |s: &serde_json::Value| {
+        ["held_out_states", "held_out_draws", "training"]
+            .iter()
+            .map(|k| s[k]["rows"].as_u64().unwrap())
+            .sum::<u64>()
+    };
+    let index = std::fs::read_to_string(dir.path().join("data/index.csv")).unwrap();
+    assert_eq!(rows(&json["physical"][0]), index.lines().count() as u64 - 1);
+    // The state model on the same physical labels.
+    let mlp = path(dir.path(), "mlp.safetensors");
+    ok(&[
+        "affordances",
+        "train",
+        "--model",
+        "mlp",
+        "--data",
+        &data,
+        "--steps",
+        "50",
+        "--out",
+        &mlp,
+    ]);
+    let json: serde_json::Value = serde_json::from_str(&ok(&[
+        "affordances",
+        "eval",
+        "--model",
+        &mlp,
+        "--data",
+        &data,
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(json["physical"][0]["source"], "mlp model");
+    // A run whose affordances come from the cameras, with the best method; its policy played.
+    let run = path(dir.path(), "run");
+    let model = format!("model:{cnn}");
+    let text = ok(&[
+        "train",
+        "--backend",
+        "physics",
+        "--scene",
+        "scenes/3x1-varied.toml",
+        "--affordances",
+        &model,
+        "--best",
+        "--episodes",
+        "4",
+        "--eval-episodes",
+        "1",
+        "--out",
+        &run,
+    ]);
+    assert!(text.contains("trained 4 episodes"), "{text}");
+    let config = std::fs::read_to_string(dir.path().join("run/config.toml")).unwrap();
+    assert!(config.contains("kind = \"cnn\""), "{config}");
+    let q = path(dir.path(), "run/q.bin");
+    ok(&[
+        "eval",
+        "--policy",
+        &q,
+        "--backend",
+        "physics",
+        "--episodes",
+        "1",
+    ]);
+    refused(&["eval", "--policy", &q], "needs --backend physics");
+    refused(
+        &[
+            "train",
+            "--scene",
+            "scenes/3x1.toml",
+            "--affordances",
+            &model,
+            "--episodes",
+            "2",
+            "--out",
+            &path(dir.path(), "grid"),
+        ],
+        "needs --backend physics",
+    );
+}
+
+#[test]
+fn bad_sensing_and_camera_model_input_is_refused_with_what_is_accepted() {
+    let dir = temp();
+    let out = path(dir.path(), "d");
+    let base = [
+        "dataset",
+        "--scene",
+        "scenes/3x1.toml",
+        "--episodes",
+        "2",
+        "--out",
+    ];
+    refused(
+        &[&base[..], &[&out, "--cameras", "front"]].concat(),
+        "needs --backend physics",
+    );
+    let physics = [&base[..], &[&out, "--backend", "physics"]].concat();
+    refused(&[&physics[..], &["--cameras", "nope"]].concat(), "front");
+    refused(
+        &[&physics[..], &["--cameras", "front", "--images", "x"]].concat(),
+        "rgb, depth",
+    );
+    // A depth-only dataset: a cnn on its RGB is refused, and so is a cnn on a CSV.
+    ok(&[
+        &physics[..],
+        &[
+            "--cameras",
+            "front",
+            "--camera-size",
+            "24",
+            "--images",
+            "depth",
+        ],
+    ]
+    .concat());
+    let model = path(dir.path(), "m.safetensors");
+    refused(
+        &[
+            "affordances",
+            "train",
+            "--model",
+            "cnn",
+            "--data",
+            &out,
+            "--inputs",
+            "rgb",
+            "--out",
+            &model,
+        ],
+        "no rgb images",
+    );
+    let csv = path(dir.path(), "grid.csv");
+    ok(&[
+        "dataset",
+        "--scene",
+        "scenes/3x1.toml",
+        "--episodes",
+        "2",
+        "--out",
+        &csv,
+    ]);
+    refused(
+        &[
+            "affordances",
+            "train",
+            "--model",
+            "cnn",
+            "--data",
+            &csv,
+            "--out",
+            &model,
+        ],
+        "not a physical dataset",
+    );
+    refused(&["dataset", "--resume", "--out", &out], "nothing to resume");
+}
