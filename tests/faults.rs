@@ -193,6 +193,51 @@ fn a_physics_train_killed_at_any_moment_resumes_to_the_uninterrupted_result() {
     );
 }
 
+/// A physics run whose camera model learns online, killed at any moment: the model's weights,
+/// its optimiser's moments and its replay buffer are saved with each checkpoint, so the resumed
+/// run learns, answers and ends as the uninterrupted one.
+#[test]
+fn an_online_learning_run_killed_at_any_moment_resumes_to_the_uninterrupted_result() {
+    let dir = temp();
+    let mut tally = Tally::default();
+    let args = |out: &str| {
+        strings(&[
+            "train",
+            "--backend",
+            "physics",
+            "--scene",
+            "scenes/3x1-varied.toml",
+            "--affordances",
+            "online",
+            "--best",
+            "--episodes",
+            "6",
+            "--max-steps",
+            "40",
+            "--checkpoint-every",
+            "1",
+            "--eval-episodes",
+            "1",
+            "--seed",
+            "3",
+            "--out",
+            out,
+        ])
+    };
+    kill_at_moments(
+        dir.path(),
+        8,
+        args,
+        |_| {},
+        |point, out, whole| check_killed_train(point, out, whole, &mut tally),
+    );
+    eprintln!("train (online camera model) kill points: {tally}");
+    assert!(
+        tally.get("resumed") > 0,
+        "no kill point fell inside the run"
+    );
+}
+
 /// A physical dataset with camera frames killed at any moment: every file reads whole, and
 /// `dataset --resume` ends it with the uninterrupted dataset's very files (rows, frame shards,
 /// the run that collected them).
@@ -864,6 +909,11 @@ fn parse_whole(path: &Path) -> Result<(), String> {
                 spec.method.techniques,
                 spec.max_steps,
             )?;
+        }
+        _ if name.ends_with("affordances.bin") => {
+            if bytes.len() < 8 {
+                return Err("shorter than its length".into());
+            }
         }
         _ if name.ends_with("q.bin") => {
             tabletop_learn::Checkpoint::from_bytes(&bytes).map_err(|e| e.to_string())?;

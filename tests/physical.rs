@@ -253,6 +253,52 @@ fn a_camera_model_trains_scores_beside_the_rules_and_drives_a_run() {
     assert!(text.contains("trained 4 episodes"), "{text}");
     let config = std::fs::read_to_string(dir.path().join("run/config.toml")).unwrap();
     assert!(config.contains("kind = \"cnn\""), "{config}");
+    // The same model learning on from the run's own outcomes; a fresh one too; a state model
+    // cannot.
+    for (source, out) in [
+        (format!("online:{cnn}"), "online"),
+        ("online".to_string(), "fresh"),
+    ] {
+        let text = ok(&[
+            "train",
+            "--backend",
+            "physics",
+            "--scene",
+            "scenes/3x1-varied.toml",
+            "--affordances",
+            &source,
+            "--episodes",
+            "3",
+            "--max-steps",
+            "30",
+            "--eval-episodes",
+            "1",
+            "--out",
+            &path(dir.path(), out),
+        ]);
+        assert!(text.contains("trained 3 episodes"), "{text}");
+    }
+    let config = std::fs::read_to_string(dir.path().join("fresh/config.toml")).unwrap();
+    assert!(
+        config.contains("online = true") && config.contains("path = \"\""),
+        "{config}"
+    );
+    refused(
+        &[
+            "train",
+            "--backend",
+            "physics",
+            "--scene",
+            "scenes/3x1.toml",
+            "--affordances",
+            &format!("online:{mlp}"),
+            "--episodes",
+            "2",
+            "--out",
+            &path(dir.path(), "bad"),
+        ],
+        "only a camera model (cnn) learns online",
+    );
     let q = path(dir.path(), "run/q.bin");
     ok(&[
         "eval",

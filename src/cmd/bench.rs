@@ -419,6 +419,7 @@ fn affordances(args: &BenchArgs) -> Result<()> {
         affordances: tabletop_learn::AffordanceSpec::Model {
             path: path.display().to_string(),
             kind: model.kind().name().to_string(),
+            online: false,
             table: Some(std::sync::Arc::new(table)),
         },
         mode: Mode::Explore,

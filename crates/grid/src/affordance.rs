@@ -17,6 +17,18 @@ pub trait Affordances {
     fn is_fixed(&self) -> bool {
         false
     }
+
+    /// What the source has learned since it was made (a source that learns as a run goes),
+    /// to be saved with the run's checkpoint; `None` for a source that learns nothing.
+    fn learned(&self) -> Option<Vec<u8>> {
+        None
+    }
+
+    /// Takes back what [`Affordances::learned`] gave, so that a resumed run answers as an
+    /// uninterrupted one.
+    fn restore_learned(&mut self, _bytes: &[u8]) -> Result<(), String> {
+        Err("this source learns nothing to restore".into())
+    }
 }
 
 impl<A: Affordances + ?Sized> Affordances for Box<A> {

@@ -62,6 +62,7 @@ impl Method {
             let source = match &self.affordances {
                 AffordanceSpec::None => "none",
                 AffordanceSpec::Oracle { .. } => "oracle",
+                AffordanceSpec::Model { kind, online, .. } if *online => &format!("online {kind}"),
                 AffordanceSpec::Model { kind, .. } => kind,
             };
             return format!(
@@ -73,6 +74,9 @@ impl Method {
         match &self.affordances {
             AffordanceSpec::None => "classic".into(),
             AffordanceSpec::Oracle { .. } => format!("affordances ({})", self.mode.name()),
+            AffordanceSpec::Model { kind, online, .. } if *online => {
+                format!("online {kind} ({})", self.mode.name())
+            }
             AffordanceSpec::Model { kind, .. } => format!("{kind} ({})", self.mode.name()),
         }
     }

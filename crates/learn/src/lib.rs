@@ -33,7 +33,7 @@ pub use qtable::{DEFAULT_DENSE_BUDGET, QTable, Storage};
 pub use sarsa::{
     EpisodeRecord, Learner, LearnerState, NoObserver, Observer, Outcome, SarsaConfig, train,
 };
-pub use seed::episode_seed;
+pub use seed::{episode_seed, stream_seed};
 pub use source::{AffordanceSource, AffordanceSpec};
 pub use traces::Traces;
 pub use vote::neighbour_vote;

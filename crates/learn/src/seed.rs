@@ -17,6 +17,6 @@ pub fn episode_seed(seed: u64, episode: u32) -> u64 {
 
 /// A seed for one named stream of a run (the agent, the oracle's noise, evaluation…).
 #[inline]
-pub(crate) fn stream_seed(seed: u64, stream: u64) -> u64 {
+pub fn stream_seed(seed: u64, stream: u64) -> u64 {
     mix(seed ^ mix(stream.wrapping_mul(0xd1b5_4a32_d192_ed03)))
 }

@@ -21,9 +21,13 @@ pub enum AffordanceSpec {
     /// A learned model's predictions, read from the model file at `path` and worked out for
     /// every state before the run (`table`, which the caller fills: this crate reads no files).
     Model {
+        /// The model file; empty for a model that starts fresh and learns online.
         path: String,
-        /// The model's kind, as its file says: `mlp`, `transformer`.
+        /// The model's kind, as its file says: `mlp`, `transformer`, `cnn`.
         kind: String,
+        /// The model goes on learning from the run's own outcomes.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        online: bool,
         #[serde(skip)]
         table: Option<Arc<AffordanceTable>>,
     },
@@ -47,7 +51,13 @@ impl AffordanceSpec {
             AffordanceSpec::Oracle { accuracy, noise } => {
                 format!("oracle {accuracy} {}", noise.name())
             }
-            AffordanceSpec::Model { path, kind, .. } => format!("model {kind} {path}"),
+            AffordanceSpec::Model {
+                path, kind, online, ..
+            } => match (online, path.is_empty()) {
+                (true, true) => format!("online {kind}, fresh"),
+                (true, false) => format!("online {kind} from {path}"),
+                _ => format!("model {kind} {path}"),
+            },
         }
     }
 
@@ -122,6 +132,20 @@ impl Affordances for AffordanceSource {
             AffordanceSource::Oracle(s) => s.is_fixed(),
             AffordanceSource::Table(s) => s.is_fixed(),
             AffordanceSource::Other(s) => s.is_fixed(),
+        }
+    }
+
+    fn learned(&self) -> Option<Vec<u8>> {
+        match self {
+            AffordanceSource::Other(s) => s.learned(),
+            _ => None,
+        }
+    }
+
+    fn restore_learned(&mut self, bytes: &[u8]) -> Result<(), String> {
+        match self {
+            AffordanceSource::Other(s) => s.restore_learned(bytes),
+            _ => Err("this source learns nothing to restore".into()),
         }
     }
 }

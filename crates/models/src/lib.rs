@@ -15,6 +15,7 @@ mod features;
 mod frames;
 mod mlp;
 mod model;
+mod online;
 mod params;
 mod physical;
 mod safetensors_file;
@@ -29,6 +30,7 @@ pub use eval::{Confusion, Evaluation, evaluate};
 pub use frames::{CameraFrames, CameraSpec, FRAMES_FORMAT, FrameShard, IMAGE_KINDS};
 pub use mlp::MlpConfig;
 pub use model::{AffordanceModel, ModelInfo, ModelKind};
+pub use online::{OnlineConfig, OnlineModel};
 pub use physical::{
     FramedDataset, PhysicalScore, frame_failure_probabilities, predict_rows, rules_rows,
     score_rows, train_cnn,

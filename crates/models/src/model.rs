@@ -321,7 +321,7 @@ impl AffordanceModel {
                 )));
             }
         }
-        let grid = Grid::new(info.width, info.height)
+        Grid::new(info.width, info.height)
             .map_err(|e| ModelError::File(format!("its table size is not valid: {e}")))?;
         if !(0.0..=1.0).contains(&info.threshold) {
             return Err(ModelError::File(format!(
@@ -330,12 +330,14 @@ impl AffordanceModel {
             )));
         }
         let tensors = candle_core::safetensors::load_buffer(bytes, &Device::Cpu)?;
-        let mut model = Self::build(
-            info.kind,
-            grid,
-            info.config.clone(),
-            Params::loaded(tensors),
-        )?;
+        Self::rebuild(info, Params::loaded(tensors))
+    }
+
+    /// The model `info` describes, its weights from `params`.
+    pub(crate) fn rebuild(info: ModelInfo, params: Params) -> Result<AffordanceModel, ModelError> {
+        let grid = Grid::new(info.width, info.height)
+            .map_err(|e| ModelError::File(format!("its table size is not valid: {e}")))?;
+        let mut model = Self::build(info.kind, grid, info.config.clone(), params)?;
         model.info = info;
         Ok(model)
     }

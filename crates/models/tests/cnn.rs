@@ -162,3 +162,53 @@ fn a_network_that_cannot_read_the_dataset_is_refused_with_why() {
     let e = c.validate().unwrap_err();
     assert!(e.contains("too small"), "{e}");
 }
+
+/// Online, from a fresh network, one example at a time: it learns what the pixels say, and a
+/// copy saved midway and restored goes on exactly as the original.
+#[test]
+fn an_online_model_learns_from_a_stream_and_resumes_exactly() {
+    use tabletop_models::{OnlineConfig, OnlineModel};
+    let (dataset, shard) = framed(1000, 4);
+    let shards = [shard];
+    let data = FramedDataset {
+        dataset: &dataset,
+        shards: &shards,
+    };
+    let fresh = AffordanceModel::fresh(
+        ModelKind::Cnn,
+        dataset.grid,
+        serde_json::to_value(network(&shards[0])).unwrap(),
+        5,
+    )
+    .unwrap();
+    let config = OnlineConfig {
+        every: 4,
+        steps: 2,
+        learning_rate: 3e-3,
+        ..OnlineConfig::default()
+    };
+    let mut online = OnlineModel::new(fresh, config, 9).unwrap();
+    let feed = |online: &mut OnlineModel, rows: std::ops::Range<usize>| {
+        for i in rows {
+            let row = &dataset.rows[i];
+            let held = dataset.grid.decode_fields(row.state).held;
+            online
+                .add(&data.seen(i).unwrap(), held, row.action.index(), row.failed)
+                .unwrap();
+        }
+    };
+    feed(&mut online, 0..500);
+    let midway = online.to_bytes().unwrap();
+    feed(&mut online, 500..800);
+    assert_eq!(online.updates(), 200);
+    let mut restored = OnlineModel::from_bytes(&midway).unwrap();
+    feed(&mut restored, 500..800);
+    assert_eq!(restored.to_bytes().unwrap(), online.to_bytes().unwrap());
+    // Judged on the rows it has not seen.
+    let predicted = predict_rows(online.model(), &data).unwrap();
+    let mut c = tabletop_models::Confusion::default();
+    for i in 800..1000 {
+        c.add(predicted[i], dataset.rows[i].failed);
+    }
+    assert!(c.accuracy() > 0.85, "accuracy {:.3} ({c:?})", c.accuracy());
+}

@@ -79,6 +79,11 @@ impl MaskSpec {
         if source == "rules" {
             return Ok(MaskSpec { spec: None });
         }
+        if source == "online" || source.starts_with("online:") {
+            anyhow::bail!(
+                "affordances: {source} learns from the frames and outcomes of a run: use it with `tabletop train --backend physics --affordances {source}`; an env's masks take rules, none, oracle or model:FILE"
+            );
+        }
         let noise = OracleNoise::parse(noise).map_err(|e| anyhow::anyhow!("oracle_noise: {e}"))?;
         let spec = affordance_spec(source, accuracy, noise).map_err(|e| {
             anyhow::anyhow!(
@@ -92,6 +97,11 @@ impl MaskSpec {
             ..tabletop_learn::Method::classic()
         };
         load_affordances(&mut method, grid).map_err(|e| e.context("affordances"))?;
+        if tabletop_runs::camera_source::camera_model(&method)?.is_some() {
+            anyhow::bail!(
+                "affordances: {source} is a camera model, whose masks come from the frames a run renders: use it with `tabletop train --backend physics --affordances {source}`, or give a state model (mlp, transformer)"
+            );
+        }
         Ok(MaskSpec {
             spec: Some(method.affordances),
         })

@@ -95,6 +95,7 @@ impl ReproduceConfig {
         let model = |learned: &LearnedModels| AffordanceSpec::Model {
             path: String::new(),
             kind: learned.kind.clone(),
+            online: false,
             table: None,
         };
         let mut columns = vec![
@@ -136,6 +137,7 @@ impl ReproduceConfig {
                 method.affordances = AffordanceSpec::Model {
                     path: model.path.clone(),
                     kind: learned.kind.clone(),
+                    online: false,
                     table: Some(model.table.clone()),
                 };
                 Some(method)

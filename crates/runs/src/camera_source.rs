@@ -2,6 +2,7 @@
 //! answers from the frames its cameras see now (one forward pass per step); asked about another
 //! state (a planner's search, a neighbour's vote), it answers what it last saw there, and a state
 //! it has never seen affords every action, as the paper's shield does for an unknown state.
+//! Online, the model also learns from each step's outcome before it answers again.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -10,17 +11,21 @@ use std::sync::Arc;
 use anyhow::{Result, bail};
 use tabletop_grid::{ActionMask, Affordances, Grid, StateCode};
 use tabletop_learn::{AffordanceSource, AffordanceSpec, Method};
-use tabletop_models::{AffordanceModel, SeenImages};
+use tabletop_models::{AffordanceModel, ModelKind, OnlineConfig, OnlineModel, SeenImages};
+
+use tabletop_camera::Images;
+use tabletop_learn::stream_seed;
+use tabletop_models::CnnConfig;
 
 use crate::backend::AnyEnv;
 use crate::scene_file::LoadedScene;
 use crate::sensing::{Eyes, SharedSight};
 
 /// The camera model `method`'s affordances name, read from its file (`None` for any other
-/// source).
+/// source, and for an online one that starts fresh).
 pub fn camera_model(method: &Method) -> Result<Option<AffordanceModel>> {
     match &method.affordances {
-        AffordanceSpec::Model { path, kind, .. } if kind == "cnn" => {
+        AffordanceSpec::Model { path, kind, .. } if kind == "cnn" && !path.is_empty() => {
             Ok(Some(crate::model_file::read_model(Path::new(path))?))
         }
         _ => Ok(None),
@@ -36,11 +41,19 @@ pub fn run_environment(
     method: &Method,
     run_seed: u64,
 ) -> Result<(AnyEnv, AffordanceSource)> {
-    let Some(model) = camera_model(method)? else {
-        return Ok((
-            AnyEnv::new(backend, scene, max_steps)?,
-            method.affordances.build_for_run(scene.scene.grid, run_seed),
-        ));
+    let online = matches!(
+        method.affordances,
+        AffordanceSpec::Model { online: true, .. }
+    );
+    let model = match camera_model(method)? {
+        Some(model) => model,
+        None if !online => {
+            return Ok((
+                AnyEnv::new(backend, scene, max_steps)?,
+                method.affordances.build_for_run(scene.scene.grid, run_seed),
+            ));
+        }
+        None => fresh_camera_model(scene, run_seed)?,
     };
     if backend != "physics" {
         bail!(
@@ -51,12 +64,63 @@ pub fn run_environment(
     let renderer = scene.renderer(&scene.physics()?)?;
     let eyes = Eyes::from_specs(&renderer, model.cameras())?;
     let (env, sight) = AnyEnv::sensing(scene, max_steps, Some(eyes))?;
-    let source = CameraAffordances::new(Arc::new(model), sight);
+    let source = if online {
+        let seed = stream_seed(run_seed, ONLINE_STREAM);
+        CameraAffordances::online(
+            OnlineModel::new(model, OnlineConfig::default(), seed)?,
+            sight,
+        )
+    } else {
+        CameraAffordances::new(Arc::new(model), sight)
+    };
     Ok((env, AffordanceSource::Other(Box::new(source))))
 }
 
+/// The online learner's own stream, apart from the run's others.
+const ONLINE_STREAM: u64 = 0x0711_11E0;
+
+/// The camera model an online source starts from when given none: untrained, on the scene's
+/// first camera at 32 pixels a side, reading depth and segmentation.
+fn fresh_camera_model(scene: &LoadedScene, run_seed: u64) -> Result<AffordanceModel> {
+    let renderer = scene.renderer(&scene.physics()?)?;
+    let first = renderer.cameras()[0].name().to_string();
+    let eyes = Eyes::of(
+        &renderer,
+        &[first],
+        Images {
+            depth: true,
+            segmentation: true,
+            rgb: false,
+        },
+        Some(32),
+    )?;
+    let network = CnnConfig::new(eyes.specs(), vec!["depth".into(), "segmentation".into()]);
+    Ok(AffordanceModel::fresh(
+        ModelKind::Cnn,
+        scene.scene.grid,
+        serde_json::to_value(network)?,
+        stream_seed(run_seed, ONLINE_STREAM ^ 1),
+    )?)
+}
+
+/// The model a camera source answers with.
+enum Brain {
+    Fixed(Arc<AffordanceModel>),
+    /// Learning from each step's outcome as the run goes.
+    Online(Box<OnlineModel>),
+}
+
+impl Brain {
+    fn model(&self) -> &AffordanceModel {
+        match self {
+            Brain::Fixed(m) => m,
+            Brain::Online(o) => o.model(),
+        }
+    }
+}
+
 pub struct CameraAffordances {
-    model: Arc<AffordanceModel>,
+    brain: Brain,
     sight: SharedSight,
     grid: Grid,
     /// The answer for the frames of render `serial`.
@@ -67,13 +131,42 @@ pub struct CameraAffordances {
 
 impl CameraAffordances {
     pub fn new(model: Arc<AffordanceModel>, sight: SharedSight) -> CameraAffordances {
-        let grid = model.grid();
+        Self::with(Brain::Fixed(model), sight)
+    }
+
+    /// A source whose model learns from every step's outcome (see [`OnlineModel`]).
+    pub fn online(model: OnlineModel, sight: SharedSight) -> CameraAffordances {
+        sight.lock().keep_outcomes = true;
+        Self::with(Brain::Online(Box::new(model)), sight)
+    }
+
+    fn with(brain: Brain, sight: SharedSight) -> CameraAffordances {
+        let grid = brain.model().grid();
         CameraAffordances {
-            model,
+            brain,
             sight,
             grid,
             current: None,
             last_seen: HashMap::new(),
+        }
+    }
+
+    /// An online model learns from the steps taken since it was last asked.
+    fn learn(&mut self) {
+        let Brain::Online(online) = &mut self.brain else {
+            return;
+        };
+        let outcomes = std::mem::take(&mut self.sight.lock().outcomes);
+        for outcome in outcomes {
+            let seen: Vec<SeenImages<'_>> = outcome.frames.iter().map(seen_images).collect();
+            let held = self.grid.decode_fields(outcome.state).held;
+            let updated = online
+                .add(&seen, held, outcome.action.index(), outcome.failed)
+                .expect("a camera model learns from the frames of its own cameras");
+            if updated {
+                // The frames in sight are judged anew by the updated network.
+                self.current = None;
+            }
         }
     }
 
@@ -88,21 +181,13 @@ impl CameraAffordances {
         {
             return Some(mask);
         }
-        let seen: Vec<SeenImages<'_>> = sight
-            .frames
-            .iter()
-            .map(|f| SeenImages {
-                rgb: &f.rgb,
-                depth: &f.depth,
-                segmentation: &f.segmentation,
-            })
-            .collect();
+        let seen: Vec<SeenImages<'_>> = sight.frames.iter().map(seen_images).collect();
         let held = self.grid.decode_fields(state).held;
-        let p = self
-            .model
+        let model = self.brain.model();
+        let p = model
             .frame_failure_probabilities(&seen, held)
             .expect("a camera model answers on the frames of its own cameras");
-        let threshold = self.model.info.threshold;
+        let threshold = model.info.threshold;
         let mut mask = ActionMask::default();
         for &action in self.grid.actions() {
             if p.get(action.index()).is_none_or(|&p| p < threshold) {
@@ -116,10 +201,59 @@ impl CameraAffordances {
     }
 }
 
+fn seen_images(f: &tabletop_camera::Frame) -> SeenImages<'_> {
+    SeenImages {
+        rgb: &f.rgb,
+        depth: &f.depth,
+        segmentation: &f.segmentation,
+    }
+}
+
 impl Affordances for CameraAffordances {
     fn afforded(&mut self, state: StateCode) -> ActionMask {
+        self.learn();
         self.answer_from_frames(state)
             .or_else(|| self.last_seen.get(&state).copied())
             .unwrap_or_else(|| self.grid.all_actions())
+    }
+
+    /// What it saw (its last answer per state) and, online, the whole learner: a JSON length,
+    /// the JSON of the answers, then the online model's state.
+    fn learned(&self) -> Option<Vec<u8>> {
+        let mut seen: Vec<(u64, u8)> = self
+            .last_seen
+            .iter()
+            .map(|(s, m)| (s.0, m.bits()))
+            .collect();
+        seen.sort_unstable();
+        let json = serde_json::to_vec(&seen).expect("serializable");
+        let mut bytes = (json.len() as u64).to_le_bytes().to_vec();
+        bytes.extend(json);
+        if let Brain::Online(online) = &self.brain {
+            bytes.extend(online.to_bytes().expect("an online model serializes"));
+        }
+        Some(bytes)
+    }
+
+    fn restore_learned(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let bad = || "not what a camera source saved".to_string();
+        let len = u64::from_le_bytes(
+            bytes
+                .get(..8)
+                .ok_or_else(bad)?
+                .try_into()
+                .map_err(|_| bad())?,
+        ) as usize;
+        let json = bytes.get(8..8 + len).ok_or_else(bad)?;
+        let seen: Vec<(u64, u8)> = serde_json::from_slice(json).map_err(|e| e.to_string())?;
+        self.last_seen = seen
+            .into_iter()
+            .map(|(s, m)| (StateCode(s), ActionMask::from_bits(m)))
+            .collect();
+        self.current = None;
+        if let Brain::Online(online) = &mut self.brain {
+            **online = OnlineModel::from_bytes(&bytes[8 + len..]).map_err(|e| e.to_string())?;
+        }
+        Ok(())
     }
 }

@@ -113,14 +113,15 @@ impl RunConfig {
 }
 
 /// What `--affordances` and `affordances=` accept.
-pub const AFFORDANCE_SOURCES: &str =
-    "none, oracle or model:FILE (a model from `tabletop affordances train`)";
+pub const AFFORDANCE_SOURCES: &str = "none, oracle or model:FILE (a model from `tabletop affordances train`); on the physics backend also online or online:FILE (a camera model that learns from the run's own outcomes, fresh or from FILE)";
 
-/// Checks an affordance source's name: `none`, `oracle` or `model:FILE`.
+/// Checks an affordance source's name: `none`, `oracle`, `model:FILE`, `online`,
+/// `online:FILE`.
 pub fn parse_source(s: &str) -> Result<String, String> {
+    let file = |prefix: &str| s.strip_prefix(prefix).is_some_and(|p| !p.is_empty());
     match s {
-        "none" | "oracle" => Ok(s.to_string()),
-        _ if s.strip_prefix("model:").is_some_and(|p| !p.is_empty()) => Ok(s.to_string()),
+        "none" | "oracle" | "online" => Ok(s.to_string()),
+        _ if file("model:") || file("online:") => Ok(s.to_string()),
         _ => Err(format!(
             "unknown affordance source `{s}`: expected {AFFORDANCE_SOURCES}"
         )),
@@ -136,10 +137,25 @@ pub fn affordance_spec(source: &str, accuracy: f64, noise: OracleNoise) -> Resul
     Ok(match source.as_str() {
         "oracle" => AffordanceSpec::Oracle { accuracy, noise },
         "none" => AffordanceSpec::None,
-        model => AffordanceSpec::Model {
-            path: model.trim_start_matches("model:").to_string(),
-            kind: String::new(),
+        "online" => AffordanceSpec::Model {
+            path: String::new(),
+            kind: "cnn".into(),
+            online: true,
             table: None,
+        },
+        other => match other.strip_prefix("online:") {
+            Some(path) => AffordanceSpec::Model {
+                path: path.to_string(),
+                kind: String::new(),
+                online: true,
+                table: None,
+            },
+            None => AffordanceSpec::Model {
+                path: other.trim_start_matches("model:").to_string(),
+                kind: String::new(),
+                online: false,
+                table: None,
+            },
         },
     })
 }
@@ -147,8 +163,25 @@ pub fn affordance_spec(source: &str, accuracy: f64, noise: OracleNoise) -> Resul
 /// Loads a model source's file and works out its afforded sets for every state of `grid`;
 /// other sources need nothing.
 pub fn load_affordances(method: &mut Method, grid: Grid) -> Result<()> {
-    if let AffordanceSpec::Model { path, kind, table } = &mut method.affordances {
+    if let AffordanceSpec::Model {
+        path,
+        kind,
+        online,
+        table,
+    } = &mut method.affordances
+    {
+        if *online && path.is_empty() {
+            // A fresh camera model, made when the run starts.
+            *kind = "cnn".into();
+            return Ok(());
+        }
         let model = crate::model_file::read_model(Path::new(path.as_str()))?;
+        if *online && model.kind() != tabletop_models::ModelKind::Cnn {
+            bail!(
+                "model {path} is a {}: only a camera model (cnn) learns online; train one with `tabletop affordances train --model cnn`",
+                model.kind().name()
+            );
+        }
         if model.grid() != grid {
             bail!(
                 "model {path} is for a {}x{} table, but the scene is {}x{}: train a model on a dataset of this table",

@@ -7,7 +7,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 
 use anyhow::{Result, anyhow, bail};
 use tabletop_camera::{Frame, Images, Renderer};
-use tabletop_grid::{Action, ActionMask, Env, Grid, StateCode, Step};
+use tabletop_grid::{Action, ActionMask, Effect, Env, Grid, StateCode, Step};
 use tabletop_models::CameraSpec;
 use tabletop_physics::{CameraConfig, Draw};
 use tabletop_robot::PhysicsEnv;
@@ -27,6 +27,20 @@ pub struct Sight {
     pub draw: Option<Draw>,
     /// What broke the cup on the last step, if it broke there (`struck by the sponge`…).
     pub breakage: Option<String>,
+    /// Set by a reader that learns from outcomes: each step is then kept in `outcomes` until
+    /// the reader takes it.
+    pub keep_outcomes: bool,
+    pub outcomes: Vec<Outcome>,
+}
+
+/// A step as a learner of affordances sees it: the frames its action was chosen from, the
+/// state, the action, and whether it failed.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub state: StateCode,
+    pub action: Action,
+    pub failed: bool,
+    pub frames: Vec<Frame>,
 }
 
 /// A [`Sight`] several readers hold.
@@ -195,6 +209,7 @@ impl Env for Sensing {
     }
 
     fn step(&mut self, action: Action) -> Step {
+        let from = self.sight.lock().state;
         let step = self.env.step(action);
         let mut sight = self.sight.lock();
         sight.breakage = self.env.breakage().map(|b| b.kind());
@@ -207,6 +222,16 @@ impl Env for Sensing {
         } else {
             drop(sight);
             self.look(step.observation);
+            sight = self.sight.lock();
+        }
+        if let (true, Some(state)) = (sight.keep_outcomes, from) {
+            let outcome = Outcome {
+                state,
+                action,
+                failed: matches!(step.info.effect, Effect::Failed(_)),
+                frames: sight.before.clone(),
+            };
+            sight.outcomes.push(outcome);
         }
         step
     }

@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result, anyhow, bail};
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
+use tabletop_grid::Affordances as _;
 use tabletop_learn::{
     AffordanceSource, Checkpoint, EpisodeRecord, Experience, Learner, LearnerState, MeanStd,
     Observer, RunSpec, TrainingSummary, episodes_csv, evaluate, moving_average,
@@ -172,6 +173,15 @@ impl TrainingRun {
         if let Some(stream) = progress.affordance_stream {
             run.affordances.set_stream(stream);
         }
+        if let (Some(g), Some(_)) = (progress.generation, run.affordances.learned()) {
+            // What the affordance source learned before the checkpoint.
+            let path = out.join(checkpoint_file(g, "affordances"));
+            let bytes =
+                std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
+            run.affordances
+                .restore_learned(&bytes)
+                .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        }
         run.done_before = progress.records.len();
         run.records = progress.records;
         Ok(run)
@@ -298,6 +308,12 @@ impl TrainingRun {
                 bytes,
             )?;
         }
+        if let Some(bytes) = self.affordances.learned() {
+            write_atomic(
+                &self.out.join(checkpoint_file(generation, "affordances")),
+                &bytes,
+            )?;
+        }
         let progress = Progress {
             format: PROGRESS_FORMAT,
             learner: self.learner.state(),
@@ -415,7 +431,8 @@ impl RunObserver for Watching<'_> {
     }
 }
 
-/// `progress-N.q.bin`, `progress-N.experience.bin`: a checkpoint's own files.
+/// `progress-N.q.bin`, `progress-N.experience.bin`, `progress-N.affordances.bin` (what a learning
+/// affordance source learned): a checkpoint's own files.
 fn checkpoint_file(generation: u32, what: &str) -> String {
     format!("progress-{generation}.{what}.bin")
 }
@@ -430,7 +447,9 @@ fn remove_checkpoint_files(out: &Path, keep: Option<u32>) -> Result<()> {
             .strip_prefix("progress-")
             .and_then(|rest| rest.split_once('.'))
             .and_then(|(g, rest)| {
-                (rest == "q.bin" || rest == "experience.bin").then(|| g.parse::<u32>().ok())
+                ["q.bin", "experience.bin", "affordances.bin"]
+                    .contains(&rest)
+                    .then(|| g.parse::<u32>().ok())
             })
             .flatten();
         if generation.is_some() && generation != keep {
