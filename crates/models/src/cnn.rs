@@ -190,6 +190,22 @@ pub fn camera_input(
     }
 }
 
+/// One moment's inputs: per camera of `config` its images' input, and the held object's
+/// one-hot.
+pub fn moment_inputs(
+    config: &CnnConfig,
+    seen: &[SeenImages<'_>],
+    held: Option<Object>,
+) -> (Vec<Vec<f32>>, [f32; 3]) {
+    let mut cameras = vec![Vec::new(); config.cameras.len()];
+    for ((out, camera), seen) in cameras.iter_mut().zip(&config.cameras).zip(seen) {
+        camera_input(config, camera, *seen, out);
+    }
+    let mut h = Vec::with_capacity(3);
+    held_input(held, &mut h);
+    (cameras, [h[0], h[1], h[2]])
+}
+
 /// The held object's one-hot: nothing, the cup, the sponge.
 pub fn held_input(held: Option<Object>, out: &mut Vec<f32>) {
     let i = match held {

@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 use std::fmt::Write as _;
 
-use tabletop_grid::{Action, Grid, Object, StateCode};
+use tabletop_grid::{Action, Effect, Grid, Object, StateCode, Step};
 
 use crate::error::DatasetError;
 
@@ -50,6 +50,18 @@ pub struct Row {
 }
 
 impl Row {
+    /// The row of a step from `state` by `action`, the `step`-th of episode `episode`.
+    pub fn of_step(state: StateCode, action: Action, step: &Step, episode: u32, index: u32) -> Row {
+        Row {
+            state,
+            action,
+            failed: matches!(step.info.effect, Effect::Failed(_)),
+            next_state: step.observation,
+            episode,
+            step: index,
+        }
+    }
+
     /// The row as a CSV line (no newline), with the decoded columns and `effect` for people.
     pub fn csv_line(&self, grid: &Grid, effect: &str) -> String {
         let s = grid.decode_fields(self.state);

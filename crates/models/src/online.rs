@@ -16,7 +16,7 @@ use safetensors::tensor::SafeTensors;
 use serde::{Deserialize, Serialize};
 use tabletop_grid::Object;
 
-use crate::cnn::{SeenImages, camera_input, held_input};
+use crate::cnn::{SeenImages, moment_inputs};
 use crate::error::ModelError;
 use crate::model::{AffordanceModel, ModelInfo};
 use crate::params::Params;
@@ -186,16 +186,10 @@ impl OnlineModel {
         failed: bool,
     ) -> Result<bool, ModelError> {
         let cnn = self.model.cnn().expect("a cnn");
-        let config = cnn.config();
-        let mut cameras = vec![Vec::new(); config.cameras.len()];
-        for ((out, camera), seen) in cameras.iter_mut().zip(&config.cameras).zip(seen) {
-            camera_input(config, camera, *seen, out);
-        }
-        let mut h = Vec::with_capacity(3);
-        held_input(held, &mut h);
+        let (cameras, held) = moment_inputs(cnn.config(), seen, held);
         let example = Example {
             cameras,
-            held: [h[0], h[1], h[2]],
+            held,
             action: action as u32,
             failed,
         };

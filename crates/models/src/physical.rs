@@ -5,20 +5,18 @@
 use std::time::Instant;
 
 use candle_core::Tensor;
-use candle_nn::{AdamW, Optimizer, ParamsAdamW};
-use rand::{RngExt, SeedableRng};
-use rand_pcg::Pcg64Mcg;
+use rand::RngExt;
 use serde::Serialize;
 use tabletop_grid::Action;
 
-use crate::cnn::{CnnConfig, SeenImages, camera_input, held_input};
+use crate::cnn::{CnnConfig, SeenImages, camera_input, held_input, moment_inputs};
 use crate::dataset::Dataset;
 use crate::error::ModelError;
 use crate::eval::Confusion;
 use crate::frames::FrameShard;
 use crate::model::{AffordanceModel, ModelKind};
 use crate::split::StateSplit;
-use crate::train::{TrainConfig, TrainReport, calibrate_on, cosine_rate};
+use crate::train::{TrainConfig, TrainReport, Trainer, calibrate_on};
 use crate::transformer::binary_cross_entropy;
 
 /// A dataset's rows with their frames.
@@ -132,22 +130,12 @@ pub fn train_cnn(
     let actions = Tensor::from_vec(actions, (rows.len(), 1), &device)?;
     let labels = Tensor::from_vec(labels, rows.len(), &device)?;
     let weights = Tensor::from_vec(weights, rows.len(), &device)?;
-    let mut optimiser = AdamW::new(
-        model.params().vars(),
-        ParamsAdamW {
-            lr: config.learning_rate,
-            weight_decay: config.weight_decay,
-            ..Default::default()
-        },
-    )?;
-    let mut rng = Pcg64Mcg::seed_from_u64(config.seed ^ 0x5EED);
-    let loss_every = (config.steps / 100).max(1);
-    let (mut losses, mut window) = (Vec::new(), 0.0f64);
+    let mut trainer = Trainer::new(&model, config)?;
     let batch = config.batch.min(rows.len());
     let cnn = model.cnn().expect("a cnn");
     for step in 0..config.steps {
         let index: Vec<u32> = (0..batch)
-            .map(|_| rng.random_range(0..rows.len()) as u32)
+            .map(|_| trainer.rng.random_range(0..rows.len()) as u32)
             .collect();
         let index = Tensor::from_vec(index, batch, &device)?;
         let xs = cameras
@@ -163,15 +151,7 @@ pub fn train_cnn(
         let w = weights.index_select(&index, 0)?;
         let loss = ((binary_cross_entropy(&logit, &y)? * &w)?.sum_all()?
             / w.sum_all()?.to_scalar::<f32>()? as f64)?;
-        optimiser.set_learning_rate(cosine_rate(config, step));
-        optimiser.backward_step(&loss)?;
-        let loss = loss.to_scalar::<f32>()?;
-        window += loss as f64;
-        if (step + 1).is_multiple_of(loss_every) {
-            losses.push((window / loss_every as f64) as f32);
-            window = 0.0;
-        }
-        progress(step, loss);
+        trainer.step(config, step, &loss, progress)?;
     }
     model.info.threshold = match config.threshold {
         Some(t) => t,
@@ -198,8 +178,8 @@ pub fn train_cnn(
         examples: rows.len(),
         failure_weight: weight,
         seconds: started.elapsed().as_secs_f64(),
-        loss_every,
-        losses,
+        loss_every: trainer.loss_every,
+        losses: trainer.losses,
     };
     model.info.training = serde_json::to_value(&report).expect("serializable");
     Ok(model)
@@ -246,14 +226,8 @@ impl AffordanceModel {
                 self.kind().name()
             ))
         })?;
-        let config = cnn.config();
-        let mut cameras = vec![Vec::new(); config.cameras.len()];
-        for ((out, camera), seen) in cameras.iter_mut().zip(&config.cameras).zip(seen) {
-            camera_input(config, camera, *seen, out);
-        }
-        let mut h = Vec::with_capacity(3);
-        held_input(held, &mut h);
-        let (xs, held) = cnn.tensors(1, cameras, h)?;
+        let (cameras, held) = moment_inputs(cnn.config(), seen, held);
+        let (xs, held) = cnn.tensors(1, cameras, held.to_vec())?;
         let p = candle_nn::ops::sigmoid(&cnn.logits(&xs, &held)?)?.to_vec2::<f32>()?;
         Ok(p.into_iter().next().unwrap_or_default())
     }

@@ -130,26 +130,7 @@ pub fn train(
         v => v.clone(),
     };
     let mut model = AffordanceModel::fresh(kind, grid, network, config.seed)?;
-    let mut optimiser = AdamW::new(
-        model.params().vars(),
-        ParamsAdamW {
-            lr: config.learning_rate,
-            weight_decay: config.weight_decay,
-            ..Default::default()
-        },
-    )?;
-    let mut rng = Pcg64Mcg::seed_from_u64(config.seed ^ 0x5EED);
-    let loss_every = (config.steps / 100).max(1);
-    let mut losses = Vec::new();
-    let mut window_sum = 0.0f64;
-    let mut record = |step: usize, loss: f32, progress: &mut dyn FnMut(usize, f32)| {
-        window_sum += loss as f64;
-        if (step + 1).is_multiple_of(loss_every) {
-            losses.push((window_sum / loss_every as f64) as f32);
-            window_sum = 0.0;
-        }
-        progress(step, loss);
-    };
+    let mut trainer = Trainer::new(&model, config)?;
     let (examples, failure_weight) = match kind {
         ModelKind::Mlp => {
             let pairs: Vec<_> = dataset
@@ -177,7 +158,7 @@ pub fn train(
             let batch = config.batch.min(pairs.len());
             for step in 0..config.steps {
                 let index: Vec<u32> = (0..batch)
-                    .map(|_| rng.random_range(0..pairs.len()) as u32)
+                    .map(|_| trainer.rng.random_range(0..pairs.len()) as u32)
                     .collect();
                 let index = Tensor::from_vec(index, batch, inputs.device())?;
                 let x = inputs.index_select(&index, 0)?;
@@ -186,9 +167,7 @@ pub fn train(
                 let logits = mlp.logits(&x)?;
                 let loss = ((binary_cross_entropy(&logits, &y)? * &w)?.sum_all()?
                     / w.sum_all()?.to_scalar::<f32>()? as f64)?;
-                optimiser.set_learning_rate(cosine_rate(config, step));
-                optimiser.backward_step(&loss)?;
-                record(step, loss.to_scalar::<f32>()?, progress);
+                trainer.step(config, step, &loss, progress)?;
             }
             (pairs.len(), weight)
         }
@@ -230,6 +209,7 @@ pub fn train(
             for step in 0..config.steps {
                 let windows: Vec<(&[Token], usize)> = (0..config.batch)
                     .map(|_| {
+                        let rng = &mut trainer.rng;
                         let occurrences = &ends[rng.random_range(0..ends.len())];
                         let (i, p) = occurrences[rng.random_range(0..occurrences.len())];
                         let history = rng.random_range(0..=max_history);
@@ -240,9 +220,7 @@ pub fn train(
                     .collect();
                 let batch = transformer.batch(&windows, Some(weight))?;
                 let loss = transformer.loss(&batch)?;
-                optimiser.set_learning_rate(cosine_rate(config, step));
-                optimiser.backward_step(&loss)?;
-                record(step, loss.to_scalar::<f32>()?, progress);
+                trainer.step(config, step, &loss, progress)?;
             }
             (ends.len(), weight)
         }
@@ -259,11 +237,61 @@ pub fn train(
         examples,
         failure_weight,
         seconds: started.elapsed().as_secs_f64(),
-        loss_every,
-        losses,
+        loss_every: trainer.loss_every,
+        losses: trainer.losses,
     };
     model.info.training = serde_json::to_value(&report).expect("serializable");
     Ok(model)
+}
+
+/// What every model's training loop keeps: the optimiser, the batches' random stream, and the
+/// loss curve (the mean over every `loss_every` steps).
+pub(crate) struct Trainer {
+    optimiser: AdamW,
+    pub rng: Pcg64Mcg,
+    pub loss_every: usize,
+    pub losses: Vec<f32>,
+    window: f64,
+}
+
+impl Trainer {
+    pub fn new(model: &AffordanceModel, config: &TrainConfig) -> Result<Trainer, ModelError> {
+        Ok(Trainer {
+            optimiser: AdamW::new(
+                model.params().vars(),
+                ParamsAdamW {
+                    lr: config.learning_rate,
+                    weight_decay: config.weight_decay,
+                    ..Default::default()
+                },
+            )?,
+            rng: Pcg64Mcg::seed_from_u64(config.seed ^ 0x5EED),
+            loss_every: (config.steps / 100).max(1),
+            losses: Vec::new(),
+            window: 0.0,
+        })
+    }
+
+    /// Step `step` of the schedule on `loss`; `progress` hears the step and its loss.
+    pub fn step(
+        &mut self,
+        config: &TrainConfig,
+        step: usize,
+        loss: &Tensor,
+        progress: &mut dyn FnMut(usize, f32),
+    ) -> Result<(), ModelError> {
+        self.optimiser.set_learning_rate(cosine_rate(config, step));
+        self.optimiser.backward_step(loss)?;
+        let loss = loss.to_scalar::<f32>()?;
+        self.window += loss as f64;
+        if (step + 1).is_multiple_of(self.loss_every) {
+            self.losses
+                .push((self.window / self.loss_every as f64) as f32);
+            self.window = 0.0;
+        }
+        progress(step, loss);
+        Ok(())
+    }
 }
 
 /// The learning rate at `step`: a warm-up over 5% of the steps, then a cosine decay to a tenth.

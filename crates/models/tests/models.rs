@@ -17,14 +17,8 @@ struct Collect {
 
 impl Observer for Collect {
     fn on_step(&mut self, state: StateCode, action: Action, step: &Step) {
-        self.rows.push(Row {
-            state,
-            action,
-            failed: matches!(step.info.effect, Effect::Failed(_)),
-            next_state: step.observation,
-            episode: self.episode,
-            step: self.step,
-        });
+        self.rows
+            .push(Row::of_step(state, action, step, self.episode, self.step));
         self.step += 1;
     }
     fn on_episode(&mut self, _: &tabletop_learn::EpisodeRecord) {

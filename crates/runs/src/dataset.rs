@@ -1,6 +1,6 @@
 //! The paper's affordance dataset as SARSA runs: one row per step.
 
-use tabletop_grid::{Action, Effect, Grid, StateCode, Step};
+use tabletop_grid::{Action, Grid, StateCode, Step};
 use tabletop_learn::{EpisodeRecord, Observer};
 use tabletop_models::{Dataset, Row};
 
@@ -43,14 +43,7 @@ impl Rows {
 
 impl Observer for Rows {
     fn on_step(&mut self, state: StateCode, action: Action, step: &Step) {
-        let row = Row {
-            state,
-            action,
-            failed: matches!(step.info.effect, Effect::Failed(_)),
-            next_state: step.observation,
-            episode: self.episode,
-            step: self.step,
-        };
+        let row = Row::of_step(state, action, step, self.episode, self.step);
         self.failed += row.failed as u64;
         self.csv += &row.csv_line(&self.grid, &step.info.effect.name());
         self.csv.push('\n');

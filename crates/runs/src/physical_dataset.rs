@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
-use tabletop_grid::{Action, Effect, Grid, StateCode, Step};
+use tabletop_grid::{Action, Grid, StateCode, Step};
 use tabletop_learn::{EpisodeRecord, Observer};
 use tabletop_models::{CameraSpec, Dataset, FrameShard, PHYSICAL_COLUMNS, Row};
 use tabletop_physics::Draw;
@@ -234,14 +234,7 @@ impl PhysicalRows {
 
 impl Observer for PhysicalRows {
     fn on_step(&mut self, state: StateCode, action: Action, step: &Step) {
-        let row = Row {
-            state,
-            action,
-            failed: matches!(step.info.effect, Effect::Failed(_)),
-            next_state: step.observation,
-            episode: self.episode,
-            step: self.step,
-        };
+        let row = Row::of_step(state, action, step, self.episode, self.step);
         let rules_failed = self
             .grid
             .decode(state)
