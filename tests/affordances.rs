@@ -127,13 +127,13 @@ fn a_trained_model_is_evaluated_and_drives_sarsa() {
             "affordances",
             "train",
             "--model",
-            "cnn",
+            "gru",
             "--data",
             &data,
             "--out",
             &path(dir.path(), "x"),
         ],
-        "expected one of mlp, transformer",
+        "expected one of mlp, transformer, cnn",
     );
     refused(
         &[

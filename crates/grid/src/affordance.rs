@@ -19,8 +19,9 @@ pub trait Affordances {
     }
 
     /// What the source has learned since it was made (a source that learns as a run goes),
-    /// to be saved with the run's checkpoint; `None` for a source that learns nothing.
-    fn learned(&self) -> Option<Vec<u8>> {
+    /// to be saved with the run's checkpoint; `None` for a source that learns nothing. A source
+    /// may first learn what it was waiting to (the same in a run that is never resumed).
+    fn learned(&mut self) -> Option<Vec<u8>> {
         None
     }
 
@@ -39,6 +40,14 @@ impl<A: Affordances + ?Sized> Affordances for Box<A> {
 
     fn is_fixed(&self) -> bool {
         (**self).is_fixed()
+    }
+
+    fn learned(&mut self) -> Option<Vec<u8>> {
+        (**self).learned()
+    }
+
+    fn restore_learned(&mut self, bytes: &[u8]) -> Result<(), String> {
+        (**self).restore_learned(bytes)
     }
 }
 

@@ -135,7 +135,7 @@ impl Affordances for AffordanceSource {
         }
     }
 
-    fn learned(&self) -> Option<Vec<u8>> {
+    fn learned(&mut self) -> Option<Vec<u8>> {
         match self {
             AffordanceSource::Other(s) => s.learned(),
             _ => None,

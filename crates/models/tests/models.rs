@@ -1,7 +1,7 @@
 //! The learned-affordance models on real SARSA experience: datasets, the split, training,
 //! files and their errors.
 
-use tabletop_grid::{Action, Effect, Grid, GridEnv, Scene, StateCode, Step};
+use tabletop_grid::{Action, Grid, GridEnv, Scene, StateCode, Step};
 use tabletop_learn::{Method, Observer, RunSpec, SarsaConfig};
 use tabletop_models::{
     AffordanceModel, Dataset, ModelKind, Row, StateSplit, TrainConfig, TransformerConfig, evaluate,
@@ -269,12 +269,12 @@ fn files_that_are_not_models_are_refused() {
     let model = train(ModelKind::Mlp, &data, &config, &mut |_, _| {}).unwrap();
     let bytes = model.to_bytes().unwrap();
     let text = unsafe { String::from_utf8_unchecked(bytes.clone()) };
-    let cnn = text.replacen("\\\"kind\\\":\\\"mlp\\\"", "\\\"kind\\\":\\\"cnn\\\"", 1);
-    assert_ne!(cnn, text);
+    let gru = text.replacen("\\\"kind\\\":\\\"mlp\\\"", "\\\"kind\\\":\\\"gru\\\"", 1);
+    assert_ne!(gru, text);
     assert!(
-        err(cnn.as_bytes()).contains("kind `cnn` is not known"),
+        err(gru.as_bytes()).contains("kind `gru` is not known"),
         "{}",
-        err(cnn.as_bytes())
+        err(gru.as_bytes())
     );
     let wide = text.replacen("\\\"width\\\":3", "\\\"width\\\":4", 1);
     assert!(

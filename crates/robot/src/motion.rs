@@ -58,9 +58,10 @@ impl LineCache {
     /// Moves kept at most: a few megabytes.
     pub const CAPACITY: usize = 4096;
 
-    fn key(command: &[f64], position: Vector, speed: Real) -> Vec<u64> {
+    fn key(command: &[f64], position: Vector, speed: Real, yaw: f64) -> Vec<u64> {
         let mut key: Vec<u64> = command.iter().map(|q| q.to_bits()).collect();
         key.extend([position.x, position.y, position.z, speed].map(|v| v.to_bits() as u64));
+        key.push(yaw.to_bits());
         key
     }
 
@@ -107,6 +108,8 @@ pub struct Mover<'a> {
     /// The commanded joints (physics order), and the tool point they put the tool at.
     command: Vec<f64>,
     commanded_tool: Vector,
+    /// The tool's yaw the moves solve for (the configured one unless a primitive turns it).
+    yaw: f64,
     started: f64,
     steps_per_tick: usize,
 }
@@ -128,8 +131,16 @@ impl<'a> Mover<'a> {
             arm,
             config,
             command,
+            yaw: config.tool_yaw,
             steps_per_tick,
         }
+    }
+
+    /// Turns the tool to `yaw` where it stands, in joint space, then settles.
+    pub fn turn_to(&mut self, yaw: f64) -> Result<MoveEnd, MotionError> {
+        self.yaw = yaw;
+        let goal = self.solve(self.commanded_tool(), &self.command.clone())?;
+        self.move_joints(&goal)
     }
 
     /// The commanded tool point: where the tool is headed.
@@ -308,11 +319,11 @@ impl<'a> Mover<'a> {
         }
     }
 
-    /// Joints that put the tool at `position` pointing down with the configured yaw, seeded
+    /// Joints that put the tool at `position` pointing down with the mover's yaw, seeded
     /// from `seed`.
     pub fn solve(&self, position: Vector, seed: &[f64]) -> Result<Vec<f64>, MotionError> {
         self.arm
-            .solve(position, self.config.tool_yaw, seed)
+            .solve(position, self.yaw, seed)
             .map_err(|error| MotionError::Ik {
                 target: array(position),
                 error,
@@ -341,7 +352,7 @@ impl<'a> Mover<'a> {
         speed: Real,
         guard: bool,
     ) -> Result<MoveEnd, MotionError> {
-        let key = LineCache::key(&self.command, position, speed);
+        let key = LineCache::key(&self.command, position, speed, self.yaw);
         let knots = match self.arm.lines().get(&key) {
             Some(knots) => knots,
             None => {

@@ -22,6 +22,29 @@ pub struct PrimitiveReport {
     pub broke: bool,
 }
 
+/// How far off its cell's centre an object may stand before a pick aims at it rather than at
+/// the centre, m: beyond what settling moves an object set down at a centre.
+const AIM_TOLERANCE: Real = 0.002;
+
+/// How far a sponge may be turned from square to its cell before a pick turns the tool to it,
+/// rad: beyond what settling turns a sponge set down square.
+const TURN_TOLERANCE: f64 = 0.02;
+
+/// The sponge's heading from square to the table's cells, wrapped to a half turn either way
+/// (a box is the same turned by π); 0 within [`TURN_TOLERANCE`].
+fn sponge_turn(world: &World) -> f64 {
+    let yaw = |r: tabletop_physics::Rotation| r.to_euler(tabletop_physics::EulerRot::ZYX).0 as f64;
+    let relative =
+        yaw(world.object_pose(Object::Sponge).rotation) - yaw(world.layout().frame().rotation);
+    let half = std::f64::consts::FRAC_PI_2;
+    let wrapped = (relative + half).rem_euclid(std::f64::consts::PI) - half;
+    if wrapped.abs() > TURN_TOLERANCE {
+        wrapped
+    } else {
+        0.0
+    }
+}
+
 /// The object standing (not held) in `cell`, by where its centre is.
 fn standing_in(world: &World, cell: usize) -> Option<Object> {
     let held = world.held();
@@ -80,18 +103,42 @@ fn run(
         Action::PickUp => {
             // Down onto whatever stands in the cell, as a free gripper would; a held object
             // goes first. Guarded: stops where it meets resistance.
-            let top = standing_in(mover.world, cell).map_or(0.0, |o| height_of(mover.world, o));
-            let grasp = above_cell(mover.world, cell, top + config.grasp_gap);
+            let standing = standing_in(mover.world, cell);
+            let top = standing.map_or(0.0, |o| height_of(mover.world, o));
+            let mut grasp = above_cell(mover.world, cell, top + config.grasp_gap);
+            if let Some(object) = standing {
+                // Onto where the object stands, when it stands off its cell's centre (a varied
+                // placement, a push): held centred under the tool, it wipes the whole cell and
+                // is set down at the centre. Within the tolerance the aim stays the centre.
+                let at = mover.world.object_pose(object).translation;
+                let off = Vector::new(at.x - grasp.x, at.y - grasp.y, 0.0);
+                if off.length() > AIM_TOLERANCE {
+                    grasp += off;
+                }
+            }
+            // A sponge turned on the table is picked with the tool turned to it (modulo a half
+            // turn) and turned back once lifted: held square to the cell, its wipe covers it.
+            let turn = match standing {
+                Some(Object::Sponge) => sponge_turn(mover.world),
+                _ => 0.0,
+            };
+            if turn != 0.0 && mover.turn_to(config.tool_yaw + turn)? == MoveEnd::Broken {
+                return Ok(MoveEnd::Broken);
+            }
             let end = mover.approach(grasp, true)?;
             if end == MoveEnd::Broken {
                 return Ok(end);
             }
             mover.world.suction_on();
-            mover.move_straight(
+            let end = mover.move_straight(
                 above_cell(mover.world, cell, hover),
                 config.travel_speed,
                 false,
-            )
+            )?;
+            if turn == 0.0 || end != MoveEnd::Arrived {
+                return Ok(end);
+            }
+            mover.turn_to(config.tool_yaw)
         }
         Action::PutDown => {
             let Some(held) = mover.world.held() else {

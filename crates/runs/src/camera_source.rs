@@ -219,7 +219,9 @@ impl Affordances for CameraAffordances {
 
     /// What it saw (its last answer per state) and, online, the whole learner: a JSON length,
     /// the JSON of the answers, then the online model's state.
-    fn learned(&self) -> Option<Vec<u8>> {
+    fn learned(&mut self) -> Option<Vec<u8>> {
+        // The steps since the last query are learned now, as a run never resumed learns them.
+        self.learn();
         let mut seen: Vec<(u64, u8)> = self
             .last_seen
             .iter()

@@ -290,7 +290,7 @@ impl TrainingRun {
     /// `progress-N.experience.bin`) are written first, then `progress.json` naming them, then
     /// the older ones are removed: killed at any moment, `progress.json` names a whole set.
     /// `q.bin`, `experience.bin` and `episodes.csv` follow for people and `eval`.
-    fn write_checkpoint(&self) -> Result<()> {
+    fn write_checkpoint(&mut self) -> Result<()> {
         let generation = self.learner.episodes();
         let checkpoint = Checkpoint {
             grid: self.spec.scene.grid,
