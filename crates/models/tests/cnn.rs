@@ -207,8 +207,8 @@ fn an_online_model_learns_from_a_stream_and_resumes_exactly() {
     // Judged on the rows it has not seen.
     let predicted = predict_rows(online.model(), &data).unwrap();
     let mut c = tabletop_models::Confusion::default();
-    for i in 800..1000 {
-        c.add(predicted[i], dataset.rows[i].failed);
+    for (p, row) in predicted.iter().zip(&dataset.rows).skip(800) {
+        c.add(*p, row.failed);
     }
     assert!(c.accuracy() > 0.85, "accuracy {:.3} ({c:?})", c.accuracy());
 }
