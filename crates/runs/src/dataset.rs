@@ -7,16 +7,46 @@ use tabletop_models::{Dataset, Row};
 /// Called after each episode of a dataset run.
 pub type EpisodeHook = Box<dyn FnMut(&EpisodeRecord)>;
 
+/// Where a dataset's next row sits: its episode and its step in it, and who hears of each
+/// finished episode (a progress bar, say).
+pub struct RowPlace {
+    pub episode: u32,
+    pub step: u32,
+    on_episode: Option<EpisodeHook>,
+}
+
+impl RowPlace {
+    pub fn new(episode: u32, on_episode: Option<EpisodeHook>) -> RowPlace {
+        RowPlace {
+            episode,
+            step: 0,
+            on_episode,
+        }
+    }
+
+    /// The row of a step, the place moved on past it.
+    pub fn row(&mut self, state: StateCode, action: Action, step: &Step) -> Row {
+        let row = Row::of_step(state, action, step, self.episode, self.step);
+        self.step += 1;
+        row
+    }
+
+    pub fn end_episode(&mut self, record: &EpisodeRecord) {
+        if let Some(on_episode) = &mut self.on_episode {
+            on_episode(record);
+        }
+        self.episode += 1;
+        self.step = 0;
+    }
+}
+
 /// Collects the dataset as SARSA runs: each step a row, and the CSV text.
 pub struct Rows {
     grid: Grid,
     pub csv: String,
     pub rows: Vec<Row>,
-    episode: u32,
-    step: u32,
+    place: RowPlace,
     pub failed: u64,
-    /// Called after each episode (a progress bar, say).
-    on_episode: Option<EpisodeHook>,
 }
 
 impl Rows {
@@ -25,10 +55,8 @@ impl Rows {
             grid,
             csv: format!("{}\n", Dataset::header()),
             rows: Vec::new(),
-            episode: 0,
-            step: 0,
+            place: RowPlace::new(0, on_episode),
             failed: 0,
-            on_episode,
         }
     }
 
@@ -43,19 +71,14 @@ impl Rows {
 
 impl Observer for Rows {
     fn on_step(&mut self, state: StateCode, action: Action, step: &Step) {
-        let row = Row::of_step(state, action, step, self.episode, self.step);
+        let row = self.place.row(state, action, step);
         self.failed += row.failed as u64;
         self.csv += &row.csv_line(&self.grid, &step.info.effect.name());
         self.csv.push('\n');
         self.rows.push(row);
-        self.step += 1;
     }
 
     fn on_episode(&mut self, record: &EpisodeRecord) {
-        if let Some(on_episode) = &mut self.on_episode {
-            on_episode(record);
-        }
-        self.episode += 1;
-        self.step = 0;
+        self.place.end_episode(record);
     }
 }

@@ -17,10 +17,10 @@ use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
 use tabletop_grid::{Action, Grid, StateCode, Step};
 use tabletop_learn::{EpisodeRecord, Observer};
-use tabletop_models::{CameraSpec, Dataset, FrameShard, PHYSICAL_COLUMNS, Row};
+use tabletop_models::{CameraSpec, Dataset, FrameShard, PHYSICAL_COLUMNS};
 use tabletop_physics::Draw;
 
-use crate::dataset::EpisodeHook;
+use crate::dataset::{EpisodeHook, RowPlace};
 use crate::output::write_atomic;
 use crate::sensing::SharedSight;
 use crate::train::RunObserver;
@@ -86,11 +86,9 @@ pub struct PhysicalRows {
     shard_first_episode: u32,
     /// The shards written, in order.
     shards: Vec<String>,
-    episode: u32,
-    step: u32,
+    place: RowPlace,
     pub failed: u64,
     pub disagreements: u64,
-    on_episode: Option<EpisodeHook>,
 }
 
 impl PhysicalRows {
@@ -161,11 +159,9 @@ impl PhysicalRows {
             shard,
             shard_first_episode: done_before,
             shards,
-            episode: done_before,
-            step: 0,
+            place: RowPlace::new(done_before, on_episode),
             failed,
             disagreements,
-            on_episode,
         })
     }
 
@@ -234,7 +230,8 @@ impl PhysicalRows {
 
 impl Observer for PhysicalRows {
     fn on_step(&mut self, state: StateCode, action: Action, step: &Step) {
-        let row = Row::of_step(state, action, step, self.episode, self.step);
+        let episode = self.place.episode;
+        let row = self.place.row(state, action, step);
         let rules_failed = self
             .grid
             .decode(state)
@@ -256,16 +253,11 @@ impl Observer for PhysicalRows {
         }
         self.failed += row.failed as u64;
         self.disagreements += (row.failed != rules_failed) as u64;
-        self.lines.push((self.episode, line));
-        self.step += 1;
+        self.lines.push((episode, line));
     }
 
     fn on_episode(&mut self, record: &EpisodeRecord) {
-        if let Some(on_episode) = &mut self.on_episode {
-            on_episode(record);
-        }
-        self.episode += 1;
-        self.step = 0;
+        self.place.end_episode(record);
     }
 }
 
