@@ -112,7 +112,10 @@ def wait_for_nodes(tmp: Path, count: int, ip: str = "") -> None:
              "    except Exception:\n"
              "        time.sleep(0.5)\n"
              "for _ in range(120):\n"
-             f"    if sum(n['Alive'] for n in ray.nodes()) >= {count}: break\n"
+             # Alive, and its CPUs known to the scheduler: a node that is up before its
+             # resources reach the head gets no task of a SPREAD sweep started at once.
+             f"    if sum(n['Alive'] and n['Resources'].get('CPU', 0) > 0 for n in ray.nodes()) >= {count} \\\n"
+             f"            and ray.available_resources().get('CPU', 0) >= {count}: break\n"
              "    time.sleep(0.5)\n"
              f"else: raise SystemExit('fewer than {count} nodes')\n")
     subprocess.run(["ip", "netns", "exec", HEAD, sys.executable, "-c", probe], env=ray_env(tmp),
