@@ -109,26 +109,16 @@ impl PhysicalRows {
             let text = std::fs::read_to_string(&index).with_context(|| {
                 format!("cannot read {}: the dataset's rows so far", index.display())
             })?;
-            let at = |name: &str| {
-                index_header()
-                    .split(',')
-                    .position(|n| n == name)
-                    .expect("a column of the index")
-            };
-            let (episode_at, failed_at, rules_at) =
-                (at("episode"), at("failed"), at("rules_failed"));
-            for (i, line) in text.lines().enumerate().skip(1) {
-                let fields: Vec<&str> = line.split(',').collect();
-                let episode: u32 = fields
-                    .get(episode_at)
-                    .and_then(|e| e.parse().ok())
-                    .ok_or_else(|| anyhow!("{}: line {}: no episode", index.display(), i + 1))?;
-                if episode < done_before {
-                    let physics = fields.get(failed_at) == Some(&"1");
-                    let rules = fields.get(rules_at) == Some(&"1");
-                    failed += physics as u64;
-                    disagreements += (physics != rules) as u64;
-                    lines.push((episode, line.to_string()));
+            // The dataset's own reader checks every value; the lines are kept as written.
+            let dataset =
+                Dataset::parse(&text).map_err(|e| anyhow!("dataset {}: {e}", index.display()))?;
+            let lines_of = text.lines().skip(1).filter(|l| !l.trim().is_empty());
+            for ((row, physical), line) in dataset.rows.iter().zip(&dataset.physical).zip(lines_of)
+            {
+                if row.episode < done_before {
+                    failed += row.failed as u64;
+                    disagreements += (row.failed != physical.rules_failed) as u64;
+                    lines.push((row.episode, line.to_string()));
                 }
             }
         }
