@@ -377,6 +377,91 @@ fn bad_sensing_and_camera_model_input_is_refused_with_what_is_accepted() {
         ],
         "no rgb images",
     );
+    // A model of its depth drives a run on another table, and bench measures its cost; a scene
+    // whose `front` has other optics, or a dataset of other image sizes, is refused with what
+    // differs.
+    let depth = path(dir.path(), "depth.safetensors");
+    ok(&[
+        "affordances",
+        "train",
+        "--model",
+        "cnn",
+        "--data",
+        &out,
+        "--inputs",
+        "depth",
+        "--steps",
+        "2",
+        "--out",
+        &depth,
+    ]);
+    let learned = format!("model:{depth}");
+    let run = |scene: &str, out: &str| {
+        vec![
+            "train".to_string(),
+            "--backend".into(),
+            "physics".into(),
+            "--scene".into(),
+            scene.into(),
+            "--affordances".into(),
+            learned.clone(),
+            "--episodes".into(),
+            "1".into(),
+            "--max-steps".into(),
+            "3".into(),
+            "--eval-episodes".into(),
+            "1".into(),
+            "--out".into(),
+            path(dir.path(), out),
+        ]
+    };
+    let args = run("scenes/2x2.toml", "square");
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let bench: serde_json::Value = serde_json::from_str(&ok(&[
+        "bench",
+        "affordances",
+        "--model",
+        &depth,
+        "--seconds",
+        "0.1",
+        "--json",
+    ]))
+    .unwrap();
+    let share = bench["inference_share"].as_f64().unwrap();
+    assert!(share > 0.0 && share < 1.0, "{bench}");
+    assert_eq!(bench["cameras"], serde_json::json!(["front"]));
+    let narrow = path(dir.path(), "narrow.toml");
+    std::fs::write(
+        &narrow,
+        std::fs::read_to_string("scenes/3x1.toml").unwrap()
+            + "\n[[physics.camera]]\nname = \"front\"\nfov_degrees = 45\neye = [1.2, 0.0, 0.8]\ntarget = [0.45, 0.0, 0.0]\n",
+    )
+    .unwrap();
+    let args = run(&narrow, "narrow");
+    refused(
+        &args.iter().map(String::as_str).collect::<Vec<_>>(),
+        "was trained on camera `front` with 60° field of view",
+    );
+    let larger = path(dir.path(), "larger");
+    ok(&[
+        &base[..],
+        &[
+            &larger,
+            "--backend",
+            "physics",
+            "--cameras",
+            "front",
+            "--camera-size",
+            "32",
+            "--images",
+            "depth",
+        ],
+    ]
+    .concat());
+    refused(
+        &["affordances", "eval", "--model", &depth, "--data", &larger],
+        "at 24×24 pixels, but the dataset keeps it at 32×32",
+    );
     let csv = path(dir.path(), "grid.csv");
     ok(&[
         "dataset",

@@ -37,9 +37,10 @@ pub struct TrainArgs {
     /// convolutional network on camera frames: needs a physical dataset with --cameras).
     #[arg(long, value_parser = parse_kind)]
     model: ModelKind,
-    /// A dataset written by `tabletop dataset`: a CSV file, or a physical dataset's folder.
-    #[arg(long)]
-    data: PathBuf,
+    /// A dataset written by `tabletop dataset`: a CSV file, or a physical dataset's folder (cnn:
+    /// several folders, comma-separated, of any tables, with the same cameras).
+    #[arg(long, value_delimiter = ',', required = true)]
+    data: Vec<PathBuf>,
     /// cnn: the images it reads of each camera: depth, segmentation, rgb.
     #[arg(long, value_delimiter = ',', default_value = "depth,segmentation")]
     inputs: Vec<String>,
@@ -204,13 +205,14 @@ pub fn train_model(
     Ok(model?)
 }
 
-/// The camera network the flags give on `data`'s cameras.
-fn cnn_config(args: &TrainArgs, data: &PhysicalDataset) -> Result<CnnConfig> {
+/// The camera network the flags give on `data`'s cameras (the first dataset's, which the
+/// others must keep too).
+fn cnn_config(args: &TrainArgs, data: &PhysicalDataset, path: &Path) -> Result<CnnConfig> {
     let kept = &data.collection.cameras;
     if kept.is_empty() {
         bail!(
             "dataset {} keeps no camera frames: collect one with `tabletop dataset --backend physics --cameras`",
-            args.data.display()
+            path.display()
         );
     }
     let cameras = match &args.cameras {
@@ -221,7 +223,8 @@ fn cnn_config(args: &TrainArgs, data: &PhysicalDataset) -> Result<CnnConfig> {
                 kept.iter().find(|c| c.name == *n).cloned().ok_or_else(|| {
                     let known: Vec<&str> = kept.iter().map(|c| c.name.as_str()).collect();
                     anyhow!(
-                        "--cameras: `{n}` is not a camera of the dataset: expected one of {}",
+                        "--cameras: `{n}` is not a camera of dataset {}: expected one of {}",
+                        path.display(),
                         known.join(", ")
                     )
                 })
@@ -232,24 +235,36 @@ fn cnn_config(args: &TrainArgs, data: &PhysicalDataset) -> Result<CnnConfig> {
     if let Some(pool) = args.pool {
         network.pool = pool as usize;
     }
-    network
-        .validate()
-        .map_err(|e| anyhow!("--inputs/--cameras/--pool: {e}"))?;
+    network.validate().map_err(|e| {
+        anyhow!(
+            "--inputs/--cameras/--pool on dataset {}: {e}",
+            path.display()
+        )
+    })?;
+    // A run renders only the images the network reads.
+    for camera in &mut network.cameras {
+        camera.images.retain(|i| args.inputs.contains(i));
+    }
     Ok(network)
 }
 
-/// Trains a camera model on a physical dataset's frames, with a progress bar.
+/// Trains a camera model on physical datasets' frames, with a progress bar.
 fn train_camera_model(
     args: &TrainArgs,
     config: &TrainConfig,
-) -> Result<(AffordanceModel, PhysicalDataset)> {
-    let data = PhysicalDataset::read(&args.data)?;
-    let network = cnn_config(args, &data)?;
+) -> Result<(AffordanceModel, Vec<PhysicalDataset>)> {
+    let data = args
+        .data
+        .iter()
+        .map(|p| PhysicalDataset::read(p))
+        .collect::<Result<Vec<_>>>()?;
+    let network = cnn_config(args, &data[0], &args.data[0])?;
+    let framed: Vec<FramedDataset<'_>> = data.iter().map(PhysicalDataset::framed).collect();
+    for (f, path) in framed.iter().zip(&args.data) {
+        f.cameras_read(&network)
+            .map_err(|e| anyhow!("dataset {}: {e}", path.display()))?;
+    }
     let progress = bar(config.steps as u64, "steps");
-    let framed = FramedDataset {
-        dataset: &data.dataset,
-        shards: &data.shards,
-    };
     let model = train_cnn(&framed, network, config, &mut |step, loss| {
         progress.set_position(step as u64 + 1);
         if step % 20 == 0 {
@@ -257,6 +272,7 @@ fn train_camera_model(
         }
     });
     progress.finish_and_clear();
+    drop(framed);
     Ok((model?, data))
 }
 
@@ -266,7 +282,13 @@ fn run_train(args: TrainArgs) -> Result<()> {
     if args.model == ModelKind::Cnn {
         return run_train_camera(&args, &config);
     }
-    let dataset = read_dataset(&args.data)?;
+    let [data] = args.data.as_slice() else {
+        bail!(
+            "--data: a {} model trains on one dataset (only a cnn, which reads frames, trains on several)",
+            args.model.name()
+        );
+    };
+    let dataset = read_dataset(data)?;
     // Held until the model and its curve are written.
     let _lock = claim_new_file(&args.out, args.force)?;
     let started = std::time::Instant::now();
@@ -279,7 +301,7 @@ fn run_train(args: TrainArgs) -> Result<()> {
     outln!(
         "trained {} on {} ({} rows, {} training states, {} held out) in {:.1} s: {} parameters, {:.2} MB, threshold {}",
         args.model.name(),
-        args.data.display(),
+        data.display(),
         report.rows,
         report.training_states,
         report.held_out_states,
@@ -304,7 +326,7 @@ fn run_train(args: TrainArgs) -> Result<()> {
     Ok(())
 }
 
-/// A camera model trained, saved, and scored on the held-out rows beside the rules.
+/// A camera model trained, saved, and scored on each dataset's held-out rows beside the rules.
 fn run_train_camera(args: &TrainArgs, config: &TrainConfig) -> Result<()> {
     let _lock = claim_new_file(&args.out, args.force)?;
     let started = std::time::Instant::now();
@@ -313,17 +335,23 @@ fn run_train_camera(args: &TrainArgs, config: &TrainConfig) -> Result<()> {
     save_model(&model, &args.out)?;
     let report: TrainReport = serde_json::from_value(model.info.training.clone())?;
     let size = std::fs::metadata(&args.out)?.len();
+    let names: Vec<String> = args.data.iter().map(|p| p.display().to_string()).collect();
     outln!(
         "trained cnn on {} ({} rows, {} of them in training states and draws) in {seconds:.1} s: {} parameters, {:.2} MB, threshold {}",
-        args.data.display(),
+        names.join(", "),
         report.rows,
         report.examples,
         model.info.parameters,
         size as f64 / 1e6,
         model.info.threshold
     );
-    let scores = physical_scores(&model, &data, config.split)?;
-    outln!("{}", physical_table(&scores).render());
+    for (data, name) in data.iter().zip(&names) {
+        let scores = physical_scores(&model, data, config.split)?;
+        if args.data.len() > 1 {
+            outln!("on {name}:");
+        }
+        outln!("{}", physical_table(&scores).render());
+    }
     outln!(
         "wrote {} and {}",
         args.out.display(),
@@ -338,11 +366,7 @@ fn physical_scores(
     data: &PhysicalDataset,
     split: StateSplit,
 ) -> Result<Vec<(String, PhysicalScore)>> {
-    let framed = FramedDataset {
-        dataset: &data.dataset,
-        shards: &data.shards,
-    };
-    let predicted = predict_rows(model, &framed)?;
+    let predicted = predict_rows(model, &data.framed())?;
     let mut scores = vec![(
         format!("{} model", model.kind().name()),
         score_rows(&data.dataset, split, &predicted),
@@ -353,7 +377,8 @@ fn physical_scores(
     Ok(scores)
 }
 
-/// Rows of each source's score: held-out states, held-out draws, training.
+/// Rows of each source's score: held-out states, held-out draws, training, and the rows where
+/// the rules are wrong.
 fn physical_table(scores: &[(String, PhysicalScore)]) -> Table {
     let mut table = Table::new([
         "source",
@@ -368,6 +393,8 @@ fn physical_table(scores: &[(String, PhysicalScore)]) -> Table {
             ("held-out states", s.held_out_states),
             ("held-out draws", s.held_out_draws),
             ("training", s.training),
+            ("the rules wrong", s.rules_wrong),
+            ("the rules wrong, held out", s.rules_wrong_held_out),
         ] {
             table.row([
                 name.clone(),
@@ -404,6 +431,9 @@ struct PhysicalJson {
     held_out_states: RowsJson,
     held_out_draws: RowsJson,
     training: RowsJson,
+    /// Rows where the rules and the physics disagree (and those of them held out).
+    rules_wrong: RowsJson,
+    rules_wrong_held_out: RowsJson,
 }
 
 #[derive(Serialize)]
@@ -449,16 +479,17 @@ pub fn evaluation_rows(e: &Evaluation) -> Vec<(&'static str, Confusion)> {
 fn run_eval(args: EvalArgs) -> Result<()> {
     let mut model = read_model(&args.model)?;
     let dataset = read_dataset(&args.data)?;
-    let grid = model.grid();
-    if grid != dataset.grid {
+    // A camera model reads frames, which any table gives; a state model reads its table's codes.
+    let grid = dataset.grid;
+    if model.kind() != ModelKind::Cnn && model.grid() != grid {
         bail!(
             "model {} is for a {}x{} table, but dataset {} is {}x{}: pass a dataset of the same size",
             args.model.display(),
-            grid.width(),
-            grid.height(),
+            model.grid().width(),
+            model.grid().height(),
             args.data.display(),
-            dataset.grid.width(),
-            dataset.grid.height()
+            grid.width(),
+            grid.height()
         );
     }
     if let Some(t) = args.threshold {
@@ -482,8 +513,16 @@ fn run_eval(args: EvalArgs) -> Result<()> {
     let physical = if dataset.physical.is_empty() {
         None
     } else {
-        let data = if model.kind() == ModelKind::Cnn {
-            PhysicalDataset::read(&args.data)?
+        let data = if let Some(network) = model.cnn_config() {
+            let data = PhysicalDataset::read(&args.data)?;
+            data.framed().cameras_read(network).map_err(|e| {
+                anyhow!(
+                    "model {} on dataset {}: {e}",
+                    args.model.display(),
+                    args.data.display()
+                )
+            })?;
+            data
         } else {
             // A state model needs no frames.
             PhysicalDataset {
@@ -535,6 +574,8 @@ fn run_eval(args: EvalArgs) -> Result<()> {
                         held_out_states: RowsJson::of(s.held_out_states),
                         held_out_draws: RowsJson::of(s.held_out_draws),
                         training: RowsJson::of(s.training),
+                        rules_wrong: RowsJson::of(s.rules_wrong),
+                        rules_wrong_held_out: RowsJson::of(s.rules_wrong_held_out),
                     })
                     .collect()
             }),

@@ -23,7 +23,8 @@ pub struct BenchArgs {
     /// Model file of the affordances benchmark.
     #[arg(long)]
     model: Option<std::path::PathBuf>,
-    /// Scene of the physics and primitives benchmarks (the built-in 3x1 by default).
+    /// Scene of the physics, primitives, camera and camera-model benchmarks (the built-in 3x1
+    /// by default).
     #[arg(long)]
     scene: Option<std::path::PathBuf>,
     /// Seconds to measure each case, at least.
@@ -402,6 +403,15 @@ fn affordances(args: &BenchArgs) -> Result<()> {
     let started = Instant::now();
     let model = tabletop_runs::model_file::read_model(path)?;
     let load_seconds = started.elapsed().as_secs_f64();
+    if model.kind() == tabletop_models::ModelKind::Cnn {
+        return crate::cmd::bench_camera_model::run(
+            path,
+            &model,
+            args.scene.as_deref(),
+            args.seconds,
+            args.json,
+        );
+    }
     let grid = model.grid();
     let size = format!("{}x{}", grid.width(), grid.height());
     let started = Instant::now();

@@ -1,6 +1,7 @@
 pub mod affordances;
 pub mod bench;
 pub mod bench_camera;
+pub mod bench_camera_model;
 pub mod check;
 pub mod check_sweep;
 pub mod dataset;

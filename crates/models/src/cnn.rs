@@ -5,7 +5,7 @@
 
 use candle_core::{Device, Module, Tensor};
 use serde::{Deserialize, Serialize};
-use tabletop_grid::{Grid, Object};
+use tabletop_grid::{Action, Object};
 
 use crate::error::ModelError;
 use crate::frames::CameraSpec;
@@ -241,7 +241,7 @@ pub struct Cnn {
 }
 
 impl Cnn {
-    pub fn new(grid: Grid, config: &CnnConfig, params: &mut Params) -> Result<Cnn, ModelError> {
+    pub fn new(config: &CnnConfig, params: &mut Params) -> Result<Cnn, ModelError> {
         config.validate().map_err(ModelError::Mismatch)?;
         let [c1, c2, c3] = config.channels;
         let mut towers = Vec::new();
@@ -277,7 +277,8 @@ impl Cnn {
             config: config.clone(),
             towers,
             hidden: params.linear("hidden", flat + 3, config.hidden)?,
-            output: params.linear("output", config.hidden, grid.action_count())?,
+            // Every action of any table: a camera model is not tied to its table's size.
+            output: params.linear("output", config.hidden, Action::ALL.len())?,
         })
     }
 

@@ -133,7 +133,7 @@ impl AffordanceModel {
             }
             ModelKind::Cnn => {
                 let c: CnnConfig = serde_json::from_value(config).map_err(bad_config)?;
-                let net = Cnn::new(grid, &c, &mut params)?;
+                let net = Cnn::new(&c, &mut params)?;
                 (
                     Network::Cnn(net),
                     serde_json::to_value(c).expect("serializable"),
@@ -188,6 +188,11 @@ impl AffordanceModel {
             Network::Cnn(c) => Some(c),
             _ => None,
         }
+    }
+
+    /// A camera model's network configuration (none for a model of the state).
+    pub fn cnn_config(&self) -> Option<&crate::CnnConfig> {
+        self.cnn().map(|c| c.config())
     }
 
     /// The cameras a camera model reads (none for a model of the state).

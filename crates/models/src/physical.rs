@@ -10,10 +10,10 @@ use serde::Serialize;
 use tabletop_grid::Action;
 
 use crate::cnn::{CnnConfig, SeenImages, camera_input, held_input, moment_inputs};
-use crate::dataset::Dataset;
+use crate::dataset::{Dataset, Row};
 use crate::error::ModelError;
 use crate::eval::Confusion;
-use crate::frames::FrameShard;
+use crate::frames::{CameraSpec, FrameShard};
 use crate::model::{AffordanceModel, ModelKind};
 use crate::split::StateSplit;
 use crate::train::{TrainConfig, TrainReport, Trainer, calibrate_on};
@@ -27,6 +27,46 @@ pub struct FramedDataset<'a> {
 }
 
 impl FramedDataset<'_> {
+    /// The cameras the dataset's frames are of (none without frames).
+    pub fn cameras(&self) -> &[CameraSpec] {
+        self.shards.first().map_or(&[], |s| &s.cameras)
+    }
+
+    /// Where each camera `config` reads is among the dataset's, checking that the dataset keeps
+    /// it at the same size with every image the network reads.
+    pub fn cameras_read(&self, config: &CnnConfig) -> Result<Vec<usize>, String> {
+        let kept = self.cameras();
+        let names: Vec<&str> = kept.iter().map(|c| c.name.as_str()).collect();
+        config
+            .cameras
+            .iter()
+            .map(|camera| {
+                let i = names.iter().position(|&n| n == camera.name).ok_or_else(|| {
+                    format!(
+                        "the model reads camera `{}`, which the dataset has no frames of (it keeps {})",
+                        camera.name,
+                        if names.is_empty() { "none".to_string() } else { names.join(", ") }
+                    )
+                })?;
+                let k = &kept[i];
+                if (k.width, k.height) != (camera.width, camera.height) {
+                    return Err(format!(
+                        "the model reads camera `{}` at {}×{} pixels, but the dataset keeps it at {}×{}: collect the dataset with `--camera-size {}`",
+                        camera.name, camera.width, camera.height, k.width, k.height, camera.width
+                    ));
+                }
+                if let Some(missing) = config.inputs.iter().find(|input| !k.has(input)) {
+                    return Err(format!(
+                        "the model reads the {missing} images of camera `{}`, but the dataset keeps only {}: collect them with `--images`",
+                        camera.name,
+                        k.images.join(", ")
+                    ));
+                }
+                Ok(i)
+            })
+            .collect()
+    }
+
     /// Row `row`'s images of each camera, if its frames are kept.
     pub fn seen(&self, row: usize) -> Option<Vec<SeenImages<'_>>> {
         let r = row as u64;
@@ -53,6 +93,30 @@ impl FramedDataset<'_> {
         )
     }
 
+    /// The network's inputs of `rows`, appended to `cameras` (per camera, their floats end to
+    /// end) and `held` (the held one-hots).
+    fn inputs_into(
+        &self,
+        config: &CnnConfig,
+        rows: &[usize],
+        cameras: &mut [Vec<f32>],
+        held: &mut Vec<f32>,
+    ) -> Result<(), ModelError> {
+        let grid = self.dataset.grid;
+        let read = self.cameras_read(config).map_err(ModelError::Mismatch)?;
+        for &row in rows {
+            let seen = self.seen(row).ok_or_else(|| {
+                ModelError::Mismatch(format!("row {} has no frames in the dataset", row + 2))
+            })?;
+            for ((out, camera), &i) in cameras.iter_mut().zip(&config.cameras).zip(&read) {
+                camera_input(config, camera, seen[i], out);
+            }
+            let state = grid.decode_fields(self.dataset.rows[row].state);
+            held_input(state.held, held);
+        }
+        Ok(())
+    }
+
     /// The network's inputs of `rows`: per camera their floats end to end, and the held
     /// one-hots.
     fn inputs(
@@ -60,19 +124,9 @@ impl FramedDataset<'_> {
         config: &CnnConfig,
         rows: &[usize],
     ) -> Result<(Vec<Vec<f32>>, Vec<f32>), ModelError> {
-        let grid = self.dataset.grid;
         let mut cameras = vec![Vec::new(); config.cameras.len()];
         let mut held = Vec::with_capacity(3 * rows.len());
-        for &row in rows {
-            let seen = self.seen(row).ok_or_else(|| {
-                ModelError::Mismatch(format!("row {} has no frames in the dataset", row + 2))
-            })?;
-            for ((out, camera), seen) in cameras.iter_mut().zip(&config.cameras).zip(seen) {
-                camera_input(config, camera, seen, out);
-            }
-            let state = grid.decode_fields(self.dataset.rows[row].state);
-            held_input(state.held, &mut held);
-        }
+        self.inputs_into(config, rows, &mut cameras, &mut held)?;
         Ok((cameras, held))
     }
 }
@@ -87,10 +141,11 @@ fn training_rows(dataset: &Dataset, split: StateSplit) -> Vec<usize> {
         .collect()
 }
 
-/// Trains a camera model on the frames of `data`'s training rows (training states in training
-/// draws), one example per row: its action's failure, by the physics.
+/// Trains a camera model on the frames of every dataset's training rows (training states in
+/// training draws), one example per row: its action's failure, by the physics. The datasets may
+/// be of different tables: the network reads frames, not a table's state code.
 pub fn train_cnn(
-    data: &FramedDataset<'_>,
+    data: &[FramedDataset<'_>],
     network: CnnConfig,
     config: &TrainConfig,
     progress: &mut dyn FnMut(usize, f32),
@@ -98,44 +153,60 @@ pub fn train_cnn(
     config.validate().map_err(ModelError::Mismatch)?;
     network.validate().map_err(ModelError::Mismatch)?;
     let started = Instant::now();
-    let dataset = data.dataset;
+    let first = data
+        .first()
+        .ok_or_else(|| ModelError::Mismatch("no dataset to train on".into()))?;
+    for (k, d) in data.iter().enumerate() {
+        d.cameras_read(&network)
+            .map_err(|e| ModelError::Mismatch(format!("dataset {}: {e}", k + 1)))?;
+    }
     let split = config.split;
-    let rows = training_rows(dataset, split);
-    if rows.is_empty() {
+    let rows: Vec<Vec<usize>> = data
+        .iter()
+        .map(|d| training_rows(d.dataset, split))
+        .collect();
+    let examples: usize = rows.iter().map(Vec::len).sum();
+    if examples == 0 {
         return Err(ModelError::Mismatch(
-            "the dataset has no training rows left after the splits by state and draw".into(),
+            "the datasets have no training rows left after the splits by state and draw".into(),
         ));
     }
     let network_json = serde_json::to_value(&network).expect("serializable");
-    let mut model =
-        AffordanceModel::fresh(ModelKind::Cnn, dataset.grid, network_json, config.seed)?;
+    let mut model = AffordanceModel::fresh(
+        ModelKind::Cnn,
+        first.dataset.grid,
+        network_json,
+        config.seed,
+    )?;
+    let mut cameras = vec![Vec::new(); network.cameras.len()];
+    let mut held = Vec::with_capacity(3 * examples);
+    let (mut actions, mut labels) = (Vec::with_capacity(examples), Vec::with_capacity(examples));
+    for (d, rows) in data.iter().zip(&rows) {
+        d.inputs_into(&network, rows, &mut cameras, &mut held)?;
+        for &i in rows {
+            let row = &d.dataset.rows[i];
+            actions.push(row.action.index() as u32);
+            labels.push(row.failed as u8 as f32);
+        }
+    }
     let cnn = model.cnn().expect("a cnn");
-    let (cameras, held) = data.inputs(&network, &rows)?;
-    let (cameras, held) = cnn.tensors(rows.len(), cameras, held)?;
-    let actions: Vec<u32> = rows
-        .iter()
-        .map(|&i| dataset.rows[i].action.index() as u32)
-        .collect();
-    let labels: Vec<f32> = rows
-        .iter()
-        .map(|&i| dataset.rows[i].failed as u8 as f32)
-        .collect();
+    let (cameras, held) = cnn.tensors(examples, cameras, held)?;
     let failed = labels.iter().filter(|&&l| l > 0.5).count().max(1);
-    let weight = ((rows.len() - failed.min(rows.len())) as f32 / failed as f32).clamp(1.0, 20.0);
+    let weight = ((examples - failed.min(examples)) as f32 / failed as f32).clamp(1.0, 20.0);
     let weights: Vec<f32> = labels
         .iter()
         .map(|&l| if l > 0.5 { weight } else { 1.0 })
         .collect();
     let device = held.device().clone();
-    let actions = Tensor::from_vec(actions, (rows.len(), 1), &device)?;
-    let labels = Tensor::from_vec(labels, rows.len(), &device)?;
-    let weights = Tensor::from_vec(weights, rows.len(), &device)?;
+    let actions = Tensor::from_vec(actions, (examples, 1), &device)?;
+    let labels_t = Tensor::from_vec(labels.clone(), examples, &device)?;
+    let weights = Tensor::from_vec(weights, examples, &device)?;
     let mut trainer = Trainer::new(&model, config)?;
-    let batch = config.batch.min(rows.len());
+    let batch = config.batch.min(examples);
     let cnn = model.cnn().expect("a cnn");
     for step in 0..config.steps {
         let index: Vec<u32> = (0..batch)
-            .map(|_| trainer.rng.random_range(0..rows.len()) as u32)
+            .map(|_| trainer.rng.random_range(0..examples) as u32)
             .collect();
         let index = Tensor::from_vec(index, batch, &device)?;
         let xs = cameras
@@ -147,7 +218,7 @@ pub fn train_cnn(
         let logit = logits
             .gather(&actions.index_select(&index, 0)?, 1)?
             .squeeze(1)?;
-        let y = labels.index_select(&index, 0)?;
+        let y = labels_t.index_select(&index, 0)?;
         let w = weights.index_select(&index, 0)?;
         let loss = ((binary_cross_entropy(&logit, &y)? * &w)?.sum_all()?
             / w.sum_all()?.to_scalar::<f32>()? as f64)?;
@@ -156,30 +227,57 @@ pub fn train_cnn(
     model.info.threshold = match config.threshold {
         Some(t) => t,
         None => {
-            let p = frame_failure_probabilities(&model, data, &rows)?;
-            let labelled: Vec<(f32, bool)> = p
-                .into_iter()
-                .zip(rows.iter().map(|&i| dataset.rows[i].failed))
-                .collect();
-            calibrate_on(&labelled)
+            let mut labelled = Vec::with_capacity(examples);
+            for (d, rows) in data.iter().zip(&rows) {
+                labelled.extend(frame_failure_probabilities(&model, d, rows)?);
+            }
+            calibrate_on(
+                &labelled
+                    .into_iter()
+                    .zip(labels.iter().map(|&l| l > 0.5))
+                    .collect::<Vec<_>>(),
+            )
         }
     };
-    let mut states: Vec<_> = rows.iter().map(|&i| dataset.rows[i].state).collect();
-    states.sort_by_key(|s| s.0);
-    states.dedup();
-    let mut all_states: Vec<_> = dataset.rows.iter().map(|r| r.state).collect();
-    all_states.sort_by_key(|s| s.0);
-    all_states.dedup();
+    let distinct = |d: &FramedDataset<'_>, keep: &dyn Fn(&Row) -> bool| {
+        let mut states: Vec<_> = d
+            .dataset
+            .rows
+            .iter()
+            .filter(|r| keep(r))
+            .map(|r| r.state)
+            .collect();
+        states.sort_by_key(|s| s.0);
+        states.dedup();
+        states.len()
+    };
     let report = TrainReport {
         config: config.clone(),
-        rows: dataset.rows.len(),
-        training_states: states.len(),
-        held_out_states: all_states.iter().filter(|&&s| split.is_test(s)).count(),
-        examples: rows.len(),
+        rows: data.iter().map(|d| d.dataset.rows.len()).sum(),
+        training_states: data
+            .iter()
+            .map(|d| {
+                distinct(d, &|r| {
+                    !split.is_test(r.state) && !split.is_test_draw(r.episode)
+                })
+            })
+            .sum(),
+        held_out_states: data
+            .iter()
+            .map(|d| distinct(d, &|r| split.is_test(r.state)))
+            .sum(),
+        examples,
         failure_weight: weight,
         seconds: started.elapsed().as_secs_f64(),
         loss_every: trainer.loss_every,
         losses: trainer.losses,
+        tables: if data.len() > 1 {
+            data.iter()
+                .map(|d| format!("{}x{}", d.dataset.grid.width(), d.dataset.grid.height()))
+                .collect()
+        } else {
+            Vec::new()
+        },
     };
     model.info.training = serde_json::to_value(&report).expect("serializable");
     Ok(model)
@@ -242,6 +340,11 @@ pub struct PhysicalScore {
     pub held_out_states: Confusion,
     /// Rows of training states in held-out draws.
     pub held_out_draws: Confusion,
+    /// Rows, in any part, where the rules and the physics disagree: where a source of the
+    /// rules is wrong and one of the senses may not be.
+    pub rules_wrong: Confusion,
+    /// Those of them held out (of held-out states or draws).
+    pub rules_wrong_held_out: Confusion,
 }
 
 /// Scores `predicted_unsafe` (one per row) against the dataset's physical labels.
@@ -251,15 +354,26 @@ pub fn score_rows(
     predicted_unsafe: &[bool],
 ) -> PhysicalScore {
     let mut score = PhysicalScore::default();
-    for (row, &p) in dataset.rows.iter().zip(predicted_unsafe) {
+    for (i, (row, &p)) in dataset.rows.iter().zip(predicted_unsafe).enumerate() {
+        let held_out = split.is_test(row.state) || split.is_test_draw(row.episode);
         let c = if split.is_test(row.state) {
             &mut score.held_out_states
-        } else if split.is_test_draw(row.episode) {
+        } else if held_out {
             &mut score.held_out_draws
         } else {
             &mut score.training
         };
         c.add(p, row.failed);
+        if dataset
+            .physical
+            .get(i)
+            .is_some_and(|ph| ph.rules_failed != row.failed)
+        {
+            score.rules_wrong.add(p, row.failed);
+            if held_out {
+                score.rules_wrong_held_out.add(p, row.failed);
+            }
+        }
     }
     score
 }

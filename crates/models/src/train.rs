@@ -97,6 +97,9 @@ pub struct TrainReport {
     /// Loss every `loss_every` steps (the mean since the last).
     pub loss_every: usize,
     pub losses: Vec<f32>,
+    /// The tables of a camera model trained on several datasets (empty for one).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tables: Vec<String>,
 }
 
 /// Trains a fresh model of `kind` on the dataset's training states; `progress` hears each step
@@ -239,6 +242,7 @@ pub fn train(
         seconds: started.elapsed().as_secs_f64(),
         loss_every: trainer.loss_every,
         losses: trainer.losses,
+        tables: Vec::new(),
     };
     model.info.training = serde_json::to_value(&report).expect("serializable");
     Ok(model)

@@ -16,7 +16,11 @@ const SIDE: usize = 24;
 /// pixels) at a random place; a step fails when the cup stands in the image's left half and
 /// the action's index is even.
 fn framed(rows: usize, seed: u64) -> (Dataset, FrameShard) {
-    let grid = Grid::new(3, 1).unwrap();
+    framed_on(Grid::new(3, 1).unwrap(), rows, seed)
+}
+
+/// [`framed`] on `grid`'s table.
+fn framed_on(grid: Grid, rows: usize, seed: u64) -> (Dataset, FrameShard) {
     let states: Vec<StateCode> = grid.reachable_states().map(|s| grid.encode(&s)).collect();
     let mut rng = Pcg64Mcg::seed_from_u64(seed);
     let camera = CameraSpec {
@@ -95,7 +99,13 @@ fn the_camera_network_learns_what_only_the_pixels_say() {
         shards: &shards,
     };
     let split = StateSplit::default();
-    let model = train_cnn(&data, network(&shards[0]), &config(400), &mut |_, _| {}).unwrap();
+    let model = train_cnn(
+        std::slice::from_ref(&data),
+        network(&shards[0]),
+        &config(400),
+        &mut |_, _| {},
+    )
+    .unwrap();
     let score = score_rows(&dataset, split, &predict_rows(&model, &data).unwrap());
     for (part, c) in [
         ("held-out states", score.held_out_states),
@@ -118,7 +128,13 @@ fn the_camera_network_learns_what_only_the_pixels_say() {
         predict_rows(&back, &data).unwrap(),
         predict_rows(&model, &data).unwrap()
     );
-    let again = train_cnn(&data, network(&shards[0]), &config(400), &mut |_, _| {}).unwrap();
+    let again = train_cnn(
+        std::slice::from_ref(&data),
+        network(&shards[0]),
+        &config(400),
+        &mut |_, _| {},
+    )
+    .unwrap();
     assert_eq!(
         again.to_bytes().unwrap(),
         bytes,
@@ -134,10 +150,16 @@ fn one_moment_of_frames_gives_every_actions_probability() {
         dataset: &dataset,
         shards: &shards,
     };
-    let model = train_cnn(&data, network(&shards[0]), &config(20), &mut |_, _| {}).unwrap();
+    let model = train_cnn(
+        std::slice::from_ref(&data),
+        network(&shards[0]),
+        &config(20),
+        &mut |_, _| {},
+    )
+    .unwrap();
     let seen = data.seen(7).unwrap();
     let all = model.frame_failure_probabilities(&seen, None).unwrap();
-    assert_eq!(all.len(), dataset.grid.action_count());
+    assert_eq!(all.len(), Action::ALL.len());
     let rows = tabletop_models::frame_failure_probabilities(&model, &data, &[7]).unwrap();
     let held = dataset.grid.decode_fields(dataset.rows[7].state).held;
     let for_held = model.frame_failure_probabilities(&seen, held).unwrap();
@@ -211,4 +233,109 @@ fn an_online_model_learns_from_a_stream_and_resumes_exactly() {
         c.add(*p, row.failed);
     }
     assert!(c.accuracy() > 0.85, "accuracy {:.3} ({c:?})", c.accuracy());
+}
+
+/// A model reads its cameras by name wherever they stand among a dataset's, and is refused a
+/// dataset that keeps them at another size or without its images; one model trains on the
+/// datasets of two tables and learns both.
+#[test]
+fn a_camera_model_reads_its_cameras_by_name_and_trains_across_tables() {
+    let (dataset, shard) = framed(300, 6);
+    let front_only = [shard.clone()];
+    // The same rows with a camera of noise kept before `front`.
+    let mut rng = Pcg64Mcg::seed_from_u64(7);
+    let mut noise = shard.cameras[0].clone();
+    noise.name = "noise".into();
+    let mut both = shard.clone();
+    both.cameras.insert(0, noise);
+    let mut frames = tabletop_models::CameraFrames::default();
+    for _ in 0..shard.rows * SIDE * SIDE {
+        frames.depth.push(rng.random_range(0.0..1.0));
+        frames.segmentation.push(rng.random_range(0..4));
+    }
+    both.frames.insert(0, frames);
+    let both = [both];
+    let fresh = AffordanceModel::fresh(
+        ModelKind::Cnn,
+        dataset.grid,
+        serde_json::to_value(network(&shard)).unwrap(),
+        3,
+    )
+    .unwrap();
+    let rows: Vec<usize> = (0..dataset.rows.len()).collect();
+    let p = |shards: &[FrameShard]| {
+        let data = FramedDataset {
+            dataset: &dataset,
+            shards,
+        };
+        tabletop_models::frame_failure_probabilities(&fresh, &data, &rows).unwrap()
+    };
+    assert_eq!(
+        p(&both),
+        p(&front_only),
+        "the model read another camera's frames"
+    );
+
+    let net = network(&shard);
+    let refused = |shards: &[FrameShard]| {
+        FramedDataset {
+            dataset: &dataset,
+            shards,
+        }
+        .cameras_read(&net)
+        .unwrap_err()
+    };
+    let mut small = shard.clone();
+    small.cameras[0].width = 12;
+    small.cameras[0].height = 12;
+    let e = refused(&[small]);
+    assert!(
+        e.contains("at 24×24 pixels") && e.contains("--camera-size 24"),
+        "{e}"
+    );
+    let mut renamed = shard.clone();
+    renamed.cameras[0].name = "side".into();
+    let e = refused(&[renamed]);
+    assert!(e.contains("`front`") && e.contains("it keeps side"), "{e}");
+    let mut depth_only = shard.clone();
+    depth_only.cameras[0].images = vec!["depth".into()];
+    let e = refused(&[depth_only]);
+    assert!(
+        e.contains("segmentation images") && e.contains("--images"),
+        "{e}"
+    );
+
+    let (square, square_shard) = framed_on(Grid::new(2, 2).unwrap(), 800, 8);
+    let (line, line_shard) = framed(800, 9);
+    let (square_shards, line_shards) = ([square_shard], [line_shard]);
+    let data = [
+        FramedDataset {
+            dataset: &line,
+            shards: &line_shards,
+        },
+        FramedDataset {
+            dataset: &square,
+            shards: &square_shards,
+        },
+    ];
+    let model = train_cnn(
+        &data,
+        network(&line_shards[0]),
+        &config(400),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let report: tabletop_models::TrainReport =
+        serde_json::from_value(model.info.training.clone()).unwrap();
+    assert_eq!(report.tables, ["3x1", "2x2"]);
+    assert_eq!(report.rows, 1600);
+    for d in &data {
+        let score = score_rows(
+            d.dataset,
+            StateSplit::default(),
+            &predict_rows(&model, d).unwrap(),
+        );
+        let c = score.held_out_states;
+        assert!(c.accuracy() > 0.85, "{}: {c:?}", d.dataset.grid.width());
+    }
 }

@@ -62,16 +62,18 @@ pub fn run_environment(
         );
     }
     let renderer = scene.renderer(&scene.physics()?)?;
-    let eyes = Eyes::from_specs(&renderer, model.cameras())?;
+    let eyes = Eyes::for_model(&renderer, model.cameras(), &method.affordances.label())?;
     let (env, sight) = AnyEnv::sensing(scene, max_steps, Some(eyes))?;
+    let grid = scene.scene.grid;
     let source = if online {
         let seed = stream_seed(run_seed, ONLINE_STREAM);
         CameraAffordances::online(
             OnlineModel::new(model, OnlineConfig::default(), seed)?,
             sight,
+            grid,
         )
     } else {
-        CameraAffordances::new(Arc::new(model), sight)
+        CameraAffordances::new(Arc::new(model), sight, grid)
     };
     Ok((env, AffordanceSource::Other(Box::new(source))))
 }
@@ -130,18 +132,18 @@ pub struct CameraAffordances {
 }
 
 impl CameraAffordances {
-    pub fn new(model: Arc<AffordanceModel>, sight: SharedSight) -> CameraAffordances {
-        Self::with(Brain::Fixed(model), sight)
+    /// A source on `grid`'s table (a camera model may have been trained on others).
+    pub fn new(model: Arc<AffordanceModel>, sight: SharedSight, grid: Grid) -> CameraAffordances {
+        Self::with(Brain::Fixed(model), sight, grid)
     }
 
     /// A source whose model learns from every step's outcome (see [`OnlineModel`]).
-    pub fn online(model: OnlineModel, sight: SharedSight) -> CameraAffordances {
+    pub fn online(model: OnlineModel, sight: SharedSight, grid: Grid) -> CameraAffordances {
         sight.lock().keep_outcomes = true;
-        Self::with(Brain::Online(Box::new(model)), sight)
+        Self::with(Brain::Online(Box::new(model)), sight, grid)
     }
 
-    fn with(brain: Brain, sight: SharedSight) -> CameraAffordances {
-        let grid = brain.model().grid();
+    fn with(brain: Brain, sight: SharedSight, grid: Grid) -> CameraAffordances {
         CameraAffordances {
             brain,
             sight,

@@ -182,7 +182,8 @@ pub fn load_affordances(method: &mut Method, grid: Grid) -> Result<()> {
                 model.kind().name()
             );
         }
-        if model.grid() != grid {
+        // A camera model reads frames, which any table gives.
+        if model.kind() != tabletop_models::ModelKind::Cnn && model.grid() != grid {
             bail!(
                 "model {path} is for a {}x{} table, but the scene is {}x{}: train a model on a dataset of this table",
                 model.info.width,

@@ -17,7 +17,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
 use tabletop_grid::{Action, Grid, StateCode, Step};
 use tabletop_learn::{EpisodeRecord, Observer};
-use tabletop_models::{CameraSpec, Dataset, FrameShard, PHYSICAL_COLUMNS};
+use tabletop_models::{CameraSpec, Dataset, FrameShard, FramedDataset, PHYSICAL_COLUMNS};
 use tabletop_physics::Draw;
 
 use crate::dataset::{EpisodeHook, RowPlace};
@@ -273,6 +273,14 @@ pub struct PhysicalDataset {
 }
 
 impl PhysicalDataset {
+    /// Its rows with their frames, as the models read them.
+    pub fn framed(&self) -> FramedDataset<'_> {
+        FramedDataset {
+            dataset: &self.dataset,
+            shards: &self.shards,
+        }
+    }
+
     /// Reads the dataset in `dir` (its `index.csv` and every shard it names), naming the file
     /// in any error.
     pub fn read(dir: &Path) -> Result<PhysicalDataset> {

@@ -143,6 +143,68 @@ impl Eyes {
     }
 }
 
+impl Eyes {
+    /// The eyes the camera model `model` (a file's name, for errors) reads on this scene: the
+    /// scene's cameras of the names it was trained on, rendered at its size with the images it
+    /// reads. Their optics (field of view, near, far, the link they ride on) must be the model's;
+    /// where they stand may differ, as another table frames its front camera anew.
+    pub fn for_model(renderer: &Renderer, specs: &[CameraSpec], model: &str) -> Result<Eyes> {
+        let mut configs = Vec::with_capacity(specs.len());
+        for spec in specs {
+            let trained: CameraConfig =
+                serde_json::from_value(spec.config.clone()).map_err(|e| {
+                    anyhow!(
+                        "model {model}: camera `{}`: its configuration is not valid: {e}",
+                        spec.name
+                    )
+                })?;
+            let i = renderer.camera(&spec.name).map_err(|e| {
+                anyhow!(
+                    "model {model} reads camera `{}`, but the scene has none of that name: {e}",
+                    spec.name
+                )
+            })?;
+            let mut config = renderer.cameras()[i].config().clone();
+            let optics = |c: &CameraConfig| {
+                format!(
+                    "{}° field of view, near {} m, far {} m, {}, {}:{} aspect",
+                    c.fov_degrees,
+                    c.near,
+                    c.far,
+                    c.link
+                        .as_deref()
+                        .map_or("fixed in the world".to_string(), |l| format!("on link {l}")),
+                    c.width / gcd(c.width, c.height),
+                    c.height / gcd(c.width, c.height)
+                )
+            };
+            if optics(&config) != optics(&trained) {
+                bail!(
+                    "model {model} was trained on camera `{}` with {}, but the scene's has {}: collect a dataset with this scene's cameras and train on it",
+                    spec.name,
+                    optics(&trained),
+                    optics(&config)
+                );
+            }
+            (config.width, config.height) = (trained.width, trained.height);
+            configs.push(config);
+        }
+        let names: Vec<&str> = specs
+            .iter()
+            .flat_map(|s| s.images.iter().map(String::as_str))
+            .collect();
+        let images = Images::parse(names).map_err(|e| anyhow!("model {model}: {e}"))?;
+        let renderer = renderer
+            .with_cameras(&configs)
+            .map_err(|e| anyhow!("model {model}: {e}"))?;
+        Ok(Eyes { renderer, images })
+    }
+}
+
+fn gcd(a: u32, b: u32) -> u32 {
+    if b == 0 { a.max(1) } else { gcd(b, a % b) }
+}
+
 /// A physics environment that senses: see the module's note.
 pub struct Sensing {
     env: Box<PhysicsEnv>,
