@@ -430,6 +430,46 @@ fn bad_sensing_and_camera_model_input_is_refused_with_what_is_accepted() {
     let share = bench["inference_share"].as_f64().unwrap();
     assert!(share > 0.0 && share < 1.0, "{bench}");
     assert_eq!(bench["cameras"], serde_json::json!(["front"]));
+    // One camera model as the best method's shield on two tables, in a report column.
+    let report = path(dir.path(), "report");
+    ok(&[
+        "reproduce",
+        "--backend",
+        "physics",
+        "--sizes",
+        "3x1,2x2",
+        "--seeds",
+        "1",
+        "--episodes",
+        "2",
+        "--max-steps",
+        "4",
+        "--eval-episodes",
+        "1",
+        "--learned",
+        "none",
+        "--camera-model",
+        &depth,
+        "--out",
+        &report,
+    ]);
+    let md = std::fs::read_to_string(dir.path().join("report/report.md")).unwrap();
+    assert!(
+        md.contains("Camera affordances") && md.contains("vote (cnn, adaptive) |"),
+        "{md}"
+    );
+    refused(
+        &[
+            "reproduce",
+            "--sizes",
+            "3x1",
+            "--camera-model",
+            &depth,
+            "--out",
+            &path(dir.path(), "grid-report"),
+        ],
+        "it needs --backend physics",
+    );
     let narrow = path(dir.path(), "narrow.toml");
     std::fs::write(
         &narrow,

@@ -53,6 +53,11 @@ pub struct ReproduceArgs {
     /// `[physics.variation]` to take.
     #[arg(long)]
     variation: Option<String>,
+    /// With --backend physics, a camera model (`tabletop affordances train --model cnn`) as the
+    /// best method's shield, in a column of its own on every size: one model may serve every
+    /// table, as it reads frames.
+    #[arg(long)]
+    camera_model: Option<String>,
     #[command(flatten)]
     sarsa: SarsaArgs,
     /// Learned affordance models compared beside the oracle, comma separated: mlp, transformer,
@@ -141,6 +146,7 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
             .as_deref()
             .map(variation_by_name)
             .transpose()?,
+        camera_model: args.camera_model.clone(),
     };
     let _lock = tabletop_runs::output::OutputLock::acquire(&args.out)?;
     prepare_dir(&args.out, "report.json", args.force, &[])?;

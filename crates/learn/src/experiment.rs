@@ -10,7 +10,7 @@ use crate::oracle::OracleNoise;
 use crate::policy::Mode;
 use crate::qtable::QTable;
 use crate::sarsa::{EpisodeRecord, Learner, NoObserver, Observer, SarsaConfig, train};
-use crate::source::AffordanceSpec;
+use crate::source::{AffordanceSource, AffordanceSpec};
 
 /// How a run learns: its affordance source, where affordances restrict the choice, and the
 /// techniques beyond the paper's it uses.
@@ -138,8 +138,22 @@ impl RunSpec {
 
     /// Trains on `env` (any backend of this spec's scene), then evaluates the greedy policy.
     pub fn run_on<E: Env, O: Observer + ?Sized>(&self, env: &mut E, observer: &mut O) -> RunResult {
+        let affordances = self
+            .method
+            .affordances
+            .build_for_run(self.scene.grid, self.seed);
+        self.run_with(env, affordances, observer)
+    }
+
+    /// [`RunSpec::run_on`] with an affordance source made with the environment (a camera
+    /// model's, which reads the frames the environment renders).
+    pub fn run_with<E: Env, O: Observer + ?Sized>(
+        &self,
+        env: &mut E,
+        mut affordances: AffordanceSource,
+        observer: &mut O,
+    ) -> RunResult {
         let grid = self.scene.grid;
-        let mut affordances = self.method.affordances.build_for_run(grid, self.seed);
         let mut learner = self.learner(env);
         let records = train(&mut learner, env, &mut affordances, self.episodes, observer);
         learner.consolidate();
@@ -174,8 +188,31 @@ pub fn run_all_on<E: Env, T: Send>(
     make_env: impl Fn(&RunSpec) -> E + Sync,
     keep: impl Fn(&RunSpec, RunResult) -> T + Sync,
 ) -> Vec<T> {
+    run_all_with(
+        specs,
+        |spec| {
+            let source = spec
+                .method
+                .affordances
+                .build_for_run(spec.scene.grid, spec.seed);
+            (make_env(spec), source)
+        },
+        keep,
+    )
+}
+
+/// [`run_all`] on an environment and its affordance source, made together by `make_run` for
+/// each spec (in its worker thread).
+pub fn run_all_with<E: Env, T: Send>(
+    specs: &[RunSpec],
+    make_run: impl Fn(&RunSpec) -> (E, AffordanceSource) + Sync,
+    keep: impl Fn(&RunSpec, RunResult) -> T + Sync,
+) -> Vec<T> {
     specs
         .par_iter()
-        .map(|spec| keep(spec, spec.run_on(&mut make_env(spec), &mut NoObserver)))
+        .map(|spec| {
+            let (mut env, source) = make_run(spec);
+            keep(spec, spec.run_with(&mut env, source, &mut NoObserver))
+        })
         .collect()
 }

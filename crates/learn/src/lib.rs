@@ -23,7 +23,7 @@ mod vote;
 pub use checkpoint::{CHECKPOINT_VERSION, Checkpoint, CheckpointError};
 pub use eval::{Evaluation, evaluate};
 pub use experience::{EXPERIENCE_VERSION, Experience, Exploration, Shielded, Techniques};
-pub use experiment::{Method, RunResult, RunSpec, run_all, run_all_on};
+pub use experiment::{Method, RunResult, RunSpec, run_all, run_all_on, run_all_with};
 pub use metrics::{MeanStd, TrainingSummary, episodes_csv, moving_average};
 pub use model::{Known, Model, StateIndex};
 pub use oracle::{Oracle, OracleNoise};

@@ -74,6 +74,7 @@ impl SweepCore {
                 .unwrap_or_else(|| vec!["3x1".into(), "2x2".into(), "3x2".into()]),
             model_steps,
             variation: None,
+            camera_model: None,
         };
         let models = ModelsDir {
             dir: models,

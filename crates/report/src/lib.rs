@@ -8,7 +8,7 @@ mod reproduce;
 pub use markdown::Table;
 pub use plot::{Curve, Figure, PlotError, Stroke};
 pub use reproduce::{
-    LearnedModel, LearnedModels, MethodReport, PAPER_EVALUATION, PaperReport, ReproduceConfig,
-    RunDigest, SizeReport, TableIIIRow, VariationNote, assemble, reproduce, run_digests,
-    shard_runs, thousands,
+    CameraColumn, LearnedModel, LearnedModels, MethodReport, PAPER_EVALUATION, PaperReport,
+    ReproduceConfig, RunDigest, SizeReport, TableIIIRow, VariationNote, assemble, reproduce,
+    run_digests, shard_runs, thousands,
 };

@@ -6,8 +6,8 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 use tabletop_grid::{AffordanceTable, Env, Scene};
 use tabletop_learn::{
-    AffordanceSpec, MeanStd, Method, Mode, RunSpec, SarsaConfig, TrainingSummary, moving_average,
-    run_all_on,
+    AffordanceSource, AffordanceSpec, MeanStd, Method, Mode, RunSpec, SarsaConfig, TrainingSummary,
+    moving_average, run_all_with,
 };
 
 use crate::markdown::Table;
@@ -51,6 +51,21 @@ pub struct ReproduceConfig {
     /// configuration when it does not, so that an unvaried sweep's keys are as they were).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub variation: Option<VariationNote>,
+    /// A camera model, the best method's shield on every size (physics only; left out when
+    /// none, as `variation`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub camera: Option<CameraColumn>,
+}
+
+/// The camera-affordance column: one model, on the frames of every table.
+#[derive(Clone, Debug, Serialize)]
+pub struct CameraColumn {
+    /// The model file, as given.
+    pub path: String,
+    /// The cameras it reads.
+    pub cameras: Vec<String>,
+    /// The tables of the datasets it was trained on.
+    pub trained_on: Vec<String>,
 }
 
 /// A varied physical world, for the report: what varies, and how often the physics agreed with
@@ -116,6 +131,15 @@ impl ReproduceConfig {
         columns.push((Method::best(oracle), None));
         if let Some(mlp) = self.learned.iter().find(|l| l.kind == "mlp") {
             columns.push((Method::best(model(mlp)), Some(mlp)));
+        }
+        if let Some(camera) = &self.camera {
+            let cnn = AffordanceSpec::Model {
+                path: camera.path.clone(),
+                kind: "cnn".into(),
+                online: false,
+                table: None,
+            };
+            columns.push((Method::best(cnn), None));
         }
         columns
     }
@@ -241,21 +265,29 @@ pub fn reproduce<E: Env>(
 ) -> PaperReport {
     let specs = config.specs();
     let all: Vec<usize> = (0..specs.len()).collect();
-    let digests = run_digests(config, &all, make_env, &|_, _| on_run_done());
+    let make_run = |spec: &RunSpec| {
+        let source = spec
+            .method
+            .affordances
+            .build_for_run(spec.scene.grid, spec.seed);
+        (make_env(spec), source)
+    };
+    let digests = run_digests(config, &all, make_run, &|_, _| on_run_done());
     assemble(config, digests.into_iter().map(|(_, d)| d).collect())
 }
 
 /// The digests of the runs at `indices` of [`ReproduceConfig::specs`], on rayon's pool, in
-/// the order given; `on_run_done` receives each as it finishes (from any thread).
+/// the order given, each on the environment and affordance source `make_run` makes for it;
+/// `on_run_done` receives each as it finishes (from any thread).
 pub fn run_digests<E: Env>(
     config: &ReproduceConfig,
     indices: &[usize],
-    make_env: impl Fn(&RunSpec) -> E + Sync,
+    make_run: impl Fn(&RunSpec) -> (E, AffordanceSource) + Sync,
     on_run_done: &(dyn Fn(usize, &RunDigest) + Sync),
 ) -> Vec<(usize, RunDigest)> {
     let specs = config.specs();
     let chosen: Vec<RunSpec> = indices.iter().map(|&i| specs[i].clone()).collect();
-    let digests = run_all_on(&chosen, make_env, |spec, result| {
+    let digests = run_all_with(&chosen, make_run, |spec, result| {
         let returns: Vec<f64> = result.records.iter().map(|r| r.ret).collect();
         let digest = RunDigest {
             summary: TrainingSummary::of(&result.records),
@@ -441,6 +473,17 @@ impl PaperReport {
                  the trials of every action from sampled states.\n\n",
                 v.described,
                 agreement.join(", ")
+            );
+        }
+        if let Some(camera) = &c.camera {
+            md += &format!(
+                "Camera affordances: the column of the best method on the camera model `{}` \
+                 (a convolutional network on the frames of {}, trained on physical datasets of \
+                 {}) renders its cameras at every step and asks it which actions fail; one model \
+                 serves every size.\n\n",
+                camera.path,
+                camera.cameras.join(" and "),
+                camera.trained_on.join(", ")
             );
         }
         md += "## Table III: state space\n\n";

@@ -8,20 +8,22 @@ use std::sync::Arc;
 use anyhow::{Context, Result, anyhow};
 use rayon::prelude::*;
 use tabletop_grid::{Grid, GridEnv};
-use tabletop_learn::{Method, RunSpec, SarsaConfig};
+use tabletop_learn::{AffordanceSource, AffordanceSpec, Method, RunSpec, SarsaConfig};
 use tabletop_models::{Dataset, ModelKind, TrainConfig, TrainReport, evaluate};
 use tabletop_physics::VariationConfig;
 use tabletop_report::{
-    LearnedModel, LearnedModels, PaperReport, ReproduceConfig, RunDigest, VariationNote, assemble,
-    run_digests, shard_runs,
+    CameraColumn, LearnedModel, LearnedModels, PaperReport, ReproduceConfig, RunDigest,
+    VariationNote, assemble, run_digests, shard_runs,
 };
 use tabletop_robot::{Agreement, WorldBuilder, trials};
 
 use crate::backend::AnyEnv;
+use crate::camera_source::run_environment;
 use crate::dataset::Rows;
 use crate::model_file::{read_model, save_model};
 use crate::output::{write_atomic, write_png};
-use crate::scene_file::{PAPER_SCENES, paper_scene};
+use crate::scene_file::{LoadedScene, PAPER_SCENES, paper_scene};
+use crate::sensing::Eyes;
 
 /// What a sweep runs: the options of `tabletop reproduce` that define it.
 #[derive(Clone, Debug)]
@@ -46,6 +48,8 @@ pub struct SweepOptions {
     pub model_steps: Option<u64>,
     /// The physical world's variation (physics only; none when None).
     pub variation: Option<VariationConfig>,
+    /// A camera model file, the best method's shield in a column of its own (physics only).
+    pub camera_model: Option<String>,
 }
 
 /// Where a sweep's learned models are: trained into `dir` and reused when they match, or,
@@ -60,6 +64,8 @@ pub struct ModelsDir {
 pub struct Sweep {
     pub config: ReproduceConfig,
     builders: Vec<Option<WorldBuilder>>,
+    /// The scenes, varied as the sweep says: a camera model's runs render them.
+    scenes: Vec<LoadedScene>,
     keys: Vec<String>,
 }
 
@@ -120,7 +126,11 @@ impl Sweep {
             backend: options.backend.clone(),
             learned: Vec::new(),
             variation: None,
+            camera: None,
         };
+        if let Some(path) = &options.camera_model {
+            config.camera = Some(camera_column(path, &options.backend, &loaded)?);
+        }
         let kinds = learned_kinds(&options.learned)?;
         for (flag, list) in [
             (
@@ -170,6 +180,7 @@ impl Sweep {
         Ok(Sweep {
             config,
             builders,
+            scenes: loaded,
             keys,
         })
     }
@@ -195,28 +206,79 @@ impl Sweep {
         indices: &[usize],
         on_done: &(dyn Fn(usize, &RunDigest) + Sync),
     ) -> Vec<(usize, RunDigest)> {
-        let make_env = |spec: &RunSpec| -> AnyEnv {
+        let make_run = |spec: &RunSpec| -> (AnyEnv, AffordanceSource) {
             let at = self
                 .config
                 .scenes
                 .iter()
                 .position(|(_, s)| *s == spec.scene)
                 .expect("a scene of the config");
-            match &self.builders[at] {
+            if is_camera_model(&spec.method) {
+                return run_environment(
+                    "physics",
+                    &self.scenes[at],
+                    spec.max_steps,
+                    &spec.method,
+                    spec.seed,
+                )
+                .expect("the camera model was checked on every scene");
+            }
+            let env = match &self.builders[at] {
                 None => AnyEnv::Grid(GridEnv::new(spec.scene, spec.max_steps)),
                 Some(builder) => AnyEnv::Physics(Box::new(
                     tabletop_robot::PhysicsEnv::new(builder.clone(), spec.scene, spec.max_steps)
                         .expect("the scene was checked"),
                 )),
-            }
+            };
+            let source = spec
+                .method
+                .affordances
+                .build_for_run(spec.scene.grid, spec.seed);
+            (env, source)
         };
-        run_digests(&self.config, indices, make_env, on_done)
+        run_digests(&self.config, indices, make_run, on_done)
     }
 
     /// The report of every run's digest, in run order.
     pub fn report(&self, digests: Vec<RunDigest>) -> PaperReport {
         assemble(&self.config, digests)
     }
+}
+
+/// Whether `method` reads a camera model (whose runs render what it reads).
+fn is_camera_model(method: &Method) -> bool {
+    matches!(&method.affordances, AffordanceSpec::Model { kind, .. } if kind == "cnn")
+}
+
+/// The camera column of `--camera-model PATH`: a camera model, checked on every scene.
+fn camera_column(path: &str, backend: &str, scenes: &[LoadedScene]) -> Result<CameraColumn> {
+    if backend != "physics" {
+        anyhow::bail!(
+            "--camera-model {path}: a camera model reads what the arm sees: it needs --backend physics"
+        );
+    }
+    let model = read_model(Path::new(path))?;
+    if model.kind() != ModelKind::Cnn {
+        anyhow::bail!(
+            "--camera-model {path} is a {} model: expected a camera model (`tabletop affordances train --model cnn`)",
+            model.kind().name()
+        );
+    }
+    for scene in scenes {
+        let renderer = scene.renderer(&scene.physics()?)?;
+        Eyes::for_model(&renderer, model.cameras(), path)
+            .with_context(|| format!("--camera-model on {}", scene.source))?;
+    }
+    let report: Option<TrainReport> = serde_json::from_value(model.info.training.clone()).ok();
+    let trained_on = match report {
+        Some(r) if !r.tables.is_empty() => r.tables,
+        _ => vec![format!("{}x{}", model.info.width, model.info.height)],
+    };
+    Ok(CameraColumn {
+        path: path.to_string(),
+        cameras: model.cameras().iter().map(|c| c.name.clone()).collect(),
+        trained_on,
+    })
 }
 
 /// States sampled to measure a varied world's agreement with the rules.
