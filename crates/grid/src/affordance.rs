@@ -12,6 +12,14 @@ use crate::state::StateCode;
 pub trait Affordances {
     fn afforded(&mut self, state: StateCode) -> ActionMask;
 
+    /// The answer for `state` if the source has one of its own: a source that answers from what
+    /// it has seen (a camera model) has none for a state it never saw, where
+    /// [`Affordances::afforded`] falls back to every action. A vote of neighbours leaves such
+    /// a state out rather than count its fallback.
+    fn known(&mut self, state: StateCode) -> Option<ActionMask> {
+        Some(self.afforded(state))
+    }
+
     /// Whether a state's answer never changes, so that a caller may keep it instead of asking
     /// again (a source with per-query noise answers anew each time).
     fn is_fixed(&self) -> bool {
@@ -36,6 +44,10 @@ impl<A: Affordances + ?Sized> Affordances for Box<A> {
     #[inline]
     fn afforded(&mut self, state: StateCode) -> ActionMask {
         (**self).afforded(state)
+    }
+
+    fn known(&mut self, state: StateCode) -> Option<ActionMask> {
+        (**self).known(state)
     }
 
     fn is_fixed(&self) -> bool {

@@ -126,6 +126,13 @@ impl Affordances for AffordanceSource {
         }
     }
 
+    fn known(&mut self, state: StateCode) -> Option<ActionMask> {
+        match self {
+            AffordanceSource::Other(s) => s.known(state),
+            _ => Some(self.afforded(state)),
+        }
+    }
+
     fn is_fixed(&self) -> bool {
         match self {
             AffordanceSource::None(s) => s.is_fixed(),

@@ -9,7 +9,8 @@ use tabletop_grid::{ActionMask, Affordances, StateCode};
 
 /// The majority label per action of `all` over `state` and the `cells` states that differ from
 /// it in one dirty cell (the low `cells` bits of the code are the dirt); a tie keeps the state's
-/// own label.
+/// own label. A neighbour the source has no answer of its own for ([`Affordances::known`]) does
+/// not vote.
 pub fn neighbour_vote<A: Affordances + ?Sized>(
     source: &mut A,
     state: StateCode,
@@ -18,13 +19,16 @@ pub fn neighbour_vote<A: Affordances + ?Sized>(
 ) -> ActionMask {
     let own = source.afforded(state);
     let mut votes = [0u32; 8];
+    let mut voters = 1;
     for cell in 0..cells {
-        let neighbour = source.afforded(StateCode(state.0 ^ 1 << cell));
+        let Some(neighbour) = source.known(StateCode(state.0 ^ 1 << cell)) else {
+            continue;
+        };
+        voters += 1;
         for a in neighbour.iter() {
             votes[a.index()] += 1;
         }
     }
-    let voters = cells + 1;
     let mut voted = ActionMask::EMPTY;
     for a in all.iter() {
         // Twice the votes for, against the voters: above is a majority, equal a tie.
@@ -96,5 +100,38 @@ mod tests {
         (labels[1], labels[2], labels[4]) = (false, false, false);
         assert!(!at(labels).contains(Action::Clean));
         assert_eq!(at(labels).len(), 4, "the other actions stay afforded");
+    }
+
+    /// A source that answers only for the states it has seen (`seen`), every action elsewhere.
+    struct Seen(Labels, [bool; 8]);
+
+    impl Affordances for Seen {
+        fn afforded(&mut self, state: StateCode) -> ActionMask {
+            self.known(state).unwrap_or(ActionMask::first(5))
+        }
+        fn known(&mut self, state: StateCode) -> Option<ActionMask> {
+            self.1[state.0 as usize].then(|| self.0.afforded(state))
+        }
+    }
+
+    /// Unseen neighbours do not vote: a state's own warning is not outvoted by their fallback;
+    /// one seen neighbour against it is a tie, and the own label stands.
+    #[test]
+    fn neighbours_the_source_has_not_seen_do_not_vote() {
+        let all = ActionMask::first(5);
+        let mut labels = [true; 8];
+        labels[0] = false;
+        let mut seen = [false; 8];
+        seen[0] = true;
+        let at =
+            |seen: [bool; 8]| neighbour_vote(&mut Seen(Labels(labels), seen), StateCode(0), 3, all);
+        assert!(!at(seen).contains(Action::Clean));
+        seen[1] = true;
+        assert!(!at(seen).contains(Action::Clean));
+        seen[2] = true;
+        assert!(
+            at(seen).contains(Action::Clean),
+            "two seen neighbours outvote it"
+        );
     }
 }

@@ -213,10 +213,14 @@ fn seen_images(f: &tabletop_camera::Frame) -> SeenImages<'_> {
 
 impl Affordances for CameraAffordances {
     fn afforded(&mut self, state: StateCode) -> ActionMask {
+        self.known(state).unwrap_or_else(|| self.grid.all_actions())
+    }
+
+    /// From the frames in sight, or what it last saw there; nothing for a state never seen.
+    fn known(&mut self, state: StateCode) -> Option<ActionMask> {
         self.learn();
         self.answer_from_frames(state)
             .or_else(|| self.last_seen.get(&state).copied())
-            .unwrap_or_else(|| self.grid.all_actions())
     }
 
     /// What it saw (its last answer per state) and, online, the whole learner: a JSON length,
