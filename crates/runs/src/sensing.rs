@@ -131,14 +131,21 @@ impl Eyes {
                 })
             })
             .collect::<Result<Vec<_>>>()?;
+        Eyes::rendering(renderer, specs, &configs).map_err(|e| anyhow!("{e}"))
+    }
+
+    /// `configs` on `renderer`'s world, giving the images `specs` keep.
+    fn rendering(
+        renderer: &Renderer,
+        specs: &[CameraSpec],
+        configs: &[CameraConfig],
+    ) -> Result<Eyes, String> {
         let names: Vec<&str> = specs
             .iter()
             .flat_map(|s| s.images.iter().map(String::as_str))
             .collect();
-        let images = Images::parse(names).map_err(|e| anyhow!("{e}"))?;
-        let renderer = renderer
-            .with_cameras(&configs)
-            .map_err(|e| anyhow!("{e}"))?;
+        let images = Images::parse(names)?;
+        let renderer = renderer.with_cameras(configs).map_err(|e| e.to_string())?;
         Ok(Eyes { renderer, images })
     }
 }
@@ -189,15 +196,7 @@ impl Eyes {
             (config.width, config.height) = (trained.width, trained.height);
             configs.push(config);
         }
-        let names: Vec<&str> = specs
-            .iter()
-            .flat_map(|s| s.images.iter().map(String::as_str))
-            .collect();
-        let images = Images::parse(names).map_err(|e| anyhow!("model {model}: {e}"))?;
-        let renderer = renderer
-            .with_cameras(&configs)
-            .map_err(|e| anyhow!("model {model}: {e}"))?;
-        Ok(Eyes { renderer, images })
+        Eyes::rendering(renderer, specs, &configs).map_err(|e| anyhow!("model {model}: {e}"))
     }
 }
 
