@@ -35,6 +35,14 @@ fn collect(out: &str, scene: &str, seed: &str) -> String {
     ])
 }
 
+/// Asserts that file `name` under `dir` holds every one of `needles`.
+fn file_holds(dir: &Path, name: &str, needles: &[&str]) {
+    let text = std::fs::read_to_string(dir.join(name)).unwrap();
+    for needle in needles {
+        assert!(text.contains(needle), "`{needle}` not in {name}: {text}");
+    }
+}
+
 /// After a reset and after each step the sensing environment renders its cameras; a step's
 /// `before` frames are exactly those its action was chosen from.
 #[test]
@@ -278,10 +286,10 @@ fn a_camera_model_trains_scores_beside_the_rules_and_drives_a_run() {
         ]);
         assert!(text.contains("trained 3 episodes"), "{text}");
     }
-    let config = std::fs::read_to_string(dir.path().join("fresh/config.toml")).unwrap();
-    assert!(
-        config.contains("online = true") && config.contains("path = \"\""),
-        "{config}"
+    file_holds(
+        dir.path(),
+        "fresh/config.toml",
+        &["online = true", "path = \"\""],
     );
     refused(
         &[
@@ -453,10 +461,10 @@ fn bad_sensing_and_camera_model_input_is_refused_with_what_is_accepted() {
         "--out",
         &report,
     ]);
-    let md = std::fs::read_to_string(dir.path().join("report/report.md")).unwrap();
-    assert!(
-        md.contains("Camera affordances") && md.contains("vote (cnn, adaptive) |"),
-        "{md}"
+    file_holds(
+        dir.path(),
+        "report/report.md",
+        &["Camera affordances", "vote (cnn, adaptive) |"],
     );
     refused(
         &[
