@@ -57,7 +57,7 @@ class _TabletopEnv(gym.Env):
         self,
         scene: str = "3x1",
         *,
-        max_episode_steps: int = 100,
+        max_episode_steps: Optional[int] = None,
         affordances: str = "rules",
         accuracy: float = 0.9,
         oracle_noise: str = "fixed",
@@ -83,6 +83,23 @@ class _TabletopEnv(gym.Env):
         self.render_mode = render_mode
         if isinstance(cameras, str) or isinstance(images, str):
             raise TypeError("cameras and images take a list of names, such as ['front']")
+        # What a copy is made from: the same arguments, then the calls since the affordance
+        # source was last drawn (see __getstate__).
+        self._arguments = dict(
+            scene=scene,
+            max_episode_steps=max_episode_steps,
+            affordances=affordances,
+            accuracy=accuracy,
+            oracle_noise=oracle_noise,
+            observation=observation,
+            cameras=cameras,
+            images=images,
+            render_camera=render_camera,
+            camera_threads=camera_threads,
+            render_mode=render_mode,
+            rerun=rerun,
+        )
+        self._calls: list[tuple] = []
         self._core = _core.Core(
             str(scene),
             self._backend,
@@ -107,20 +124,63 @@ class _TabletopEnv(gym.Env):
         self._step = self._core.step
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        """``options``: ``{"state": S}`` starts the episode from ``S`` instead of the scene's
+        start — the paper's state code, or a decoded state as ``decoded_state()`` gives it
+        (``arm``, ``cup``, ``sponge`` cells, ``held`` None/"cup"/"sponge", ``dirty`` cells);
+        on the physics backend the world is built in that state. Any other key is refused."""
+        start = reset_start(options)
+        if start is not None:
+            self._core.check_start(start)
         super().reset(seed=seed)
         # The core's draws come from np_random, so that Gymnasium's seeding fixes them; a new
         # seed also redraws the affordance source's noise.
         core_seed = int(self.np_random.integers(_SEED_BOUND))
         source_seed = int(self.np_random.integers(_SEED_BOUND)) if seed is not None else None
-        return self._core.reset(core_seed, source_seed)
+        result = self._core.reset(core_seed, source_seed, start)
+        if source_seed is not None or self._arguments["oracle_noise"] != "per-query":
+            # The source answers as it did at this reset: nothing before it is needed.
+            self._calls = []
+        self._calls.append(("reset", core_seed, source_seed, start))
+        return result
 
     def step(self, action):
-        return self._step(action)
+        result = self._step(action)
+        self._calls.append(("step", action))
+        return result
 
     def action_masks(self) -> np.ndarray:
         """The afforded actions in the current state, a fresh bool array (MaskablePPO reads
         this method)."""
+        self._calls.append(("masks",))
         return self._core.action_masks()
+
+    def __getstate__(self):
+        """A copy (``pickle``, ``copy.deepcopy``) is the same arguments and the calls since the
+        affordance source was last drawn, replayed on a fresh core: it steps, and its source
+        answers, exactly as the original from then on. On the physics backend the replay
+        carries the episode's actions out again (about 3 ms each on the shipped arm)."""
+        if self._arguments["render_mode"] == "rerun":
+            raise TypeError(
+                "a PhysicsEnv recording to rerun cannot be copied (a recording has one writer): "
+                "copy an env made without render_mode='rerun'"
+            )
+        state = self.__dict__.copy()
+        del state["_core"], state["_step"]
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        arguments = dict(self._arguments)
+        calls = self._calls
+        fresh = type(self)(**arguments)
+        self._core, self._step = fresh._core, fresh._step
+        for call in calls:
+            if call[0] == "reset":
+                self._core.reset(*call[1:])
+            elif call[0] == "step":
+                self._core.step(call[1])
+            else:
+                self._core.action_masks()
 
     def decoded_state(self) -> dict[str, Any]:
         """The current state: dirty cells, the arm's, cup's and sponge's cells, what is held."""
@@ -171,6 +231,25 @@ class PhysicsEnv(_TabletopEnv):
 
     metadata = {"render_modes": ["ansi", "rgb_array", "rerun"], "render_fps": 4}
     _backend = "physics"
+
+
+RESET_OPTIONS = ("state",)
+
+
+def reset_start(options: Optional[dict]):
+    """The start state ``reset(options=…)`` asks for (None for the scene's), refusing any
+    key but ``state``."""
+    if options is None:
+        return None
+    if not isinstance(options, dict):
+        raise TypeError(f"reset options {options!r}: expected a dict such as {{'state': 5}}")
+    for key in options:
+        if key not in RESET_OPTIONS:
+            raise ValueError(
+                f"reset option {key!r} is unknown: expected "
+                + ", ".join(repr(k) for k in RESET_OPTIONS)
+            )
+    return options.get("state")
 
 
 def _picture(state: dict[str, Any], width: int, height: int) -> str:

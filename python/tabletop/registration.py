@@ -27,6 +27,9 @@ def register_envs() -> None:
                 id=env_id,
                 entry_point=f"tabletop.envs:{entry}",
                 vector_entry_point=f"tabletop.vector:{kind}VectorEnv",
-                kwargs={"scene": size, "max_episode_steps": MAX_EPISODE_STEPS},
+                # The spec's limit is the only one: `gymnasium.make` wraps the env (which then
+                # has none of its own) in `TimeLimit`, and `make_vec` passes it to the vector
+                # env, from the registry or from the caller's `max_episode_steps`.
+                kwargs={"scene": size},
                 max_episode_steps=MAX_EPISODE_STEPS,
             )

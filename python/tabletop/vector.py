@@ -12,7 +12,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
 from tabletop import _core
-from tabletop.envs import single_spaces
+from tabletop.envs import reset_start, single_spaces
 
 _SEED_BOUND = 2**63
 
@@ -33,7 +33,7 @@ class GridVectorEnv(VectorEnv):
         num_envs: int = 1,
         scene: str = "3x1",
         *,
-        max_episode_steps: int = 100,
+        max_episode_steps: Optional[int] = None,
         affordances: str = "rules",
         accuracy: float = 0.9,
         oracle_noise: str = "fixed",
@@ -60,6 +60,10 @@ class GridVectorEnv(VectorEnv):
         seed: Optional[Union[int, Sequence[int]]] = None,
         options: Optional[dict] = None,
     ):
+        """``options``: ``{"state": S}`` starts every environment from ``S``, or from each
+        entry of a list of ``num_envs`` (``None`` keeping the scene's start); a state is a code
+        or a decoded state, as ``GridEnv.reset`` takes. Autoresets start from the scene's."""
+        start = reset_start(options)
         if seed is None or isinstance(seed, (int, np.integer)):
             super().reset(seed=None if seed is None else int(seed))
             if seed is None:
@@ -74,7 +78,7 @@ class GridVectorEnv(VectorEnv):
                 )
             super().reset(seed=seeds[0])
         source_seeds = None if seed is None else seeds
-        obs, masks = self._core.reset(seeds, source_seeds)
+        obs, masks = self._core.reset(seeds, source_seeds, start)
         return obs, {"action_mask": masks}
 
     def step(self, actions):
@@ -105,7 +109,7 @@ class PhysicsVectorEnv(VectorEnv):
         num_envs: int = 1,
         scene: str = "3x1",
         *,
-        max_episode_steps: int = 100,
+        max_episode_steps: Optional[int] = None,
         affordances: str = "rules",
         accuracy: float = 0.9,
         oracle_noise: str = "fixed",
@@ -152,6 +156,10 @@ class PhysicsVectorEnv(VectorEnv):
         seed: Optional[Union[int, Sequence[int]]] = None,
         options: Optional[dict] = None,
     ):
+        """``options``: ``{"state": S}`` starts every environment from ``S``, or from each
+        entry of a list of ``num_envs`` (``None`` keeping the scene's start); a state is a code
+        or a decoded state, as ``GridEnv.reset`` takes. Autoresets start from the scene's."""
+        start = reset_start(options)
         if seed is None or isinstance(seed, (int, np.integer)):
             super().reset(seed=None if seed is None else int(seed))
             seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
@@ -172,7 +180,7 @@ class PhysicsVectorEnv(VectorEnv):
             if s is not None:
                 source_seeds.append(int(self._generators[i].integers(_SEED_BOUND)))
         self._next_seeds = [int(g.integers(_SEED_BOUND)) for g in self._generators]
-        obs, masks = self._core.reset(core_seeds, source_seeds if seed is not None else None)
+        obs, masks = self._core.reset(core_seeds, source_seeds if seed is not None else None, start)
         return obs, {"action_mask": masks}
 
     def step(self, actions):

@@ -55,6 +55,14 @@ pub trait Env {
     /// Starts an episode; `seed` draws random placements.
     fn reset(&mut self, seed: u64) -> StateCode;
 
+    /// Starts an episode from `start` instead of the scene's start (a curriculum, an
+    /// evaluation from every state, a failure reproduced); `seed` draws what else the backend
+    /// draws. `start` must be a state [`Grid::check`] accepts with a dirty cell left.
+    fn reset_to(&mut self, seed: u64, start: &State) -> Result<StateCode, String> {
+        let _ = (seed, start);
+        Err("this environment starts only from its scene's start".into())
+    }
+
     /// Applies one action of [`Grid::actions`].
     fn step(&mut self, action: Action) -> Step;
 
@@ -110,6 +118,13 @@ impl Env for GridEnv {
         self.scene.grid.encode(&self.state)
     }
 
+    fn reset_to(&mut self, _seed: u64, start: &State) -> Result<StateCode, String> {
+        check_start(&self.scene.grid, start)?;
+        self.state = *start;
+        self.steps = 0;
+        Ok(self.scene.grid.encode(&self.state))
+    }
+
     // Always inlined, with `Grid::transition`: the learner's loop is compiled once per kind of
     // Q-table, and a `Step` returned through memory would cost it more than the rules do.
     #[inline(always)]
@@ -137,4 +152,15 @@ impl Env for GridEnv {
     fn action_mask(&self) -> ActionMask {
         self.scene.grid.safe_actions(&self.state)
     }
+}
+
+/// Checks that `start` can begin an episode on `grid`: a state the rules can reach, with a
+/// dirty cell left (a clean table is already the goal).
+pub fn check_start(grid: &Grid, start: &State) -> Result<(), String> {
+    grid.check(start)
+        .map_err(|e| format!("the start state is not a state of the table: {e}"))?;
+    if start.dirty == 0 {
+        return Err("the start state has every cell clean: it is already the goal".into());
+    }
+    Ok(())
 }

@@ -19,7 +19,7 @@ mod state;
 
 pub use action::{Action, ActionMask};
 pub use affordance::{AffordanceTable, Affordances, NoAffordances};
-pub use env::{Env, GridEnv, Info, Step, Truncation};
+pub use env::{Env, GridEnv, Info, Step, Truncation, check_start};
 pub use error::GridError;
 pub use grid::{Grid, MAX_CELLS, MAX_SIDE};
 pub use rules::{Effect, Failure, REWARD_FAILED, REWARD_FINAL, REWARD_STEP, Status, Transition};

@@ -205,13 +205,13 @@ impl Core {
     #[new]
     /// `cameras`, `images`, `render_camera`, `camera_threads`: the cameras of a `cameras`
     /// observation and of `rgb_array` renders (`rgb_array`), see [`CameraRig::new`].
-    #[pyo3(signature = (scene, backend="grid", max_steps=100, affordances="rules", accuracy=0.9, oracle_noise="fixed", observation="discrete", rerun=None, cameras=None, images=vec!["rgb".to_string(), "depth".to_string()], render_camera=None, rgb_array=false, camera_threads=1))]
+    #[pyo3(signature = (scene, backend="grid", max_steps=None, affordances="rules", accuracy=0.9, oracle_noise="fixed", observation="discrete", rerun=None, cameras=None, images=vec!["rgb".to_string(), "depth".to_string()], render_camera=None, rgb_array=false, camera_threads=1))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         scene: &str,
         backend: &str,
-        max_steps: i64,
+        max_steps: Option<i64>,
         affordances: &str,
         accuracy: f64,
         oracle_noise: &str,
@@ -231,7 +231,7 @@ impl Core {
         }
         let observation = options::observation(observation, backend == "physics")?;
         let camera_threads = options::at_least_one("camera_threads", camera_threads)? as usize;
-        let max_steps = options::at_least_one("max_steps", max_steps)?;
+        let max_steps = options::max_steps(max_steps)?;
         let loaded = load_scene(scene).map_err(to_py)?;
         let grid = loaded.scene.grid;
         let mask_spec =
@@ -308,29 +308,51 @@ impl Core {
         options::table(&self.grid)
     }
 
+    /// Checks a start state as `reset` would take it, changing nothing.
+    fn check_start(&self, start: Bound<'_, PyAny>) -> PyResult<()> {
+        let start = options::start_state(&self.grid, &start)?;
+        tabletop_grid::check_start(&self.grid, &start)
+            .map_err(|e| PyValueError::new_err(format!("reset options[\"state\"]: {e}")))
+    }
+
     /// Starts an episode: `seed` draws random placements, `source_seed` (when given) redraws
-    /// the affordance source's noise. Returns `(observation, info)`.
-    #[pyo3(signature = (seed, source_seed=None))]
+    /// the affordance source's noise, `start` (a state code or a decoded state) replaces the
+    /// scene's start. Returns `(observation, info)`.
+    #[pyo3(signature = (seed, source_seed=None, start=None))]
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
         seed: u64,
         source_seed: Option<u64>,
+        start: Option<Bound<'py, PyAny>>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
+        let start = start
+            .map(|s| options::start_state(&self.grid, &s))
+            .transpose()?;
+        if let Some(start) = &start {
+            // Refused before anything changes.
+            tabletop_grid::check_start(&self.grid, start)
+                .map_err(|e| PyValueError::new_err(format!("reset options[\"state\"]: {e}")))?;
+        }
         if let Some(s) = source_seed {
             *self.masks.get_mut() = self.mask_spec.build(self.grid, s);
         }
         let env = self.env.get_mut();
         let (cameras, observation) = (self.cameras.as_mut(), self.observation);
+        let begin = |env: &mut AnyEnv| match &start {
+            None => Ok(env.reset(seed)),
+            Some(start) => env.reset_to(seed, start),
+        };
         self.state = if self.physics {
             py.detach(|| {
-                let state = env.reset(seed);
+                let state = begin(env)?;
                 Core::observe_cameras(env, cameras, observation);
-                state
+                Ok::<_, String>(state)
             })
         } else {
-            env.reset(seed)
-        };
+            begin(env)
+        }
+        .map_err(|e| PyValueError::new_err(format!("reset options[\"state\"]: {e}")))?;
         self.phase = Phase::Running;
         if let Some(recording) = self.recording.as_mut() {
             let recording = recording.get_mut();

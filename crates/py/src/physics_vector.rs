@@ -10,7 +10,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
-use tabletop_grid::{Action, Affordances, Env, Grid, StateCode};
+use tabletop_grid::{Action, Affordances, Env, Grid, State, StateCode};
 use tabletop_robot::PhysicsEnv;
 
 use crate::cameras::{CameraRig, CameraSpec, scene_renderer};
@@ -44,16 +44,22 @@ impl Slot {
     }
 
     /// Resets with `seed`, then renders what the observation holds.
-    fn reset(&mut self, seed: u64) {
-        self.state = self.env.reset(seed);
+    /// Starts an episode with `seed`, from `start` when given (checked as a start).
+    fn reset(&mut self, seed: u64, start: Option<&State>) -> Result<(), String> {
+        self.state = match start {
+            None => self.env.reset(seed),
+            Some(start) => self.env.reset_to(seed, start)?,
+        };
         self.ended = false;
         self.observe();
+        Ok(())
     }
 
     /// One call's work for this environment: `action`, or the reset it is due.
     fn advance(&mut self, action: Action, next_seed: u64) {
         if self.ended {
-            self.reset(next_seed);
+            self.reset(next_seed, None)
+                .expect("the scene's start builds");
             (self.reward, self.terminated, self.truncated, self.cost) = (0.0, false, false, 0.0);
         } else {
             let step = self.env.step(action);
@@ -179,13 +185,13 @@ impl PhysicsVectorCore {
 #[pymethods]
 impl PhysicsVectorCore {
     #[new]
-    #[pyo3(signature = (scene, num_envs, max_steps=100, affordances="rules", accuracy=0.9, oracle_noise="fixed", observation="discrete", cameras=None, images=vec!["rgb".to_string(), "depth".to_string()], threads=None))]
+    #[pyo3(signature = (scene, num_envs, max_steps=None, affordances="rules", accuracy=0.9, oracle_noise="fixed", observation="discrete", cameras=None, images=vec!["rgb".to_string(), "depth".to_string()], threads=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         scene: &str,
         num_envs: i64,
-        max_steps: i64,
+        max_steps: Option<i64>,
         affordances: &str,
         accuracy: f64,
         oracle_noise: &str,
@@ -196,7 +202,7 @@ impl PhysicsVectorCore {
     ) -> PyResult<PhysicsVectorCore> {
         let observation = options::observation(observation, true)?;
         let num_envs = options::at_least_one("num_envs", num_envs)? as usize;
-        let max_steps = options::at_least_one("max_steps", max_steps)?;
+        let max_steps = options::max_steps(max_steps)?;
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let threads = match threads {
             None => num_envs.min(cores),
@@ -279,14 +285,16 @@ impl PhysicsVectorCore {
 
     /// Resets every environment: `seeds[i]` starts environment i's episode and, when
     /// `source_seeds` is given, redraws its affordance noise. Returns `(observations, masks)`.
-    #[pyo3(signature = (seeds, source_seeds=None))]
+    #[pyo3(signature = (seeds, source_seeds=None, starts=None))]
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
         seeds: Vec<u64>,
         source_seeds: Option<Vec<u64>>,
+        starts: Option<Bound<'py, PyAny>>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, numpy::PyArray2<bool>>)> {
         self.check_count("seeds", seeds.len())?;
+        let starts = crate::options::start_states(&self.grid, starts.as_ref(), seeds.len())?;
         if let Some(s) = &source_seeds {
             self.check_count("source seeds", s.len())?;
             let (spec, grid) = (&self.mask_spec, self.grid);
@@ -300,9 +308,12 @@ impl PhysicsVectorCore {
                 slots
                     .par_iter_mut()
                     .zip(&seeds)
-                    .for_each(|(slot, &seed)| slot.reset(seed))
+                    .zip(&starts)
+                    .map(|((slot, &seed), start)| slot.reset(seed, start.as_ref()))
+                    .collect::<Result<Vec<()>, String>>()
             })
-        });
+        })
+        .map_err(|e| PyValueError::new_err(format!("reset options[\"state\"]: {e}")))?;
         self.started = true;
         Ok((self.observations(py)?, self.masks(py)))
     }

@@ -92,12 +92,12 @@ pub fn mask_rows<'py>(py: Python<'py>, grid: &Grid, bits: &[u8]) -> Bound<'py, P
 #[pymethods]
 impl VectorCore {
     #[new]
-    #[pyo3(signature = (scene, num_envs, max_steps=100, affordances="rules", accuracy=0.9, oracle_noise="fixed", observation="discrete"))]
+    #[pyo3(signature = (scene, num_envs, max_steps=None, affordances="rules", accuracy=0.9, oracle_noise="fixed", observation="discrete"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         scene: &str,
         num_envs: i64,
-        max_steps: i64,
+        max_steps: Option<i64>,
         affordances: &str,
         accuracy: f64,
         oracle_noise: &str,
@@ -105,7 +105,7 @@ impl VectorCore {
     ) -> PyResult<VectorCore> {
         let features = options::observation(observation, false)? == options::Observation::Features;
         let num_envs = options::at_least_one("num_envs", num_envs)? as usize;
-        let max_steps = options::at_least_one("max_steps", max_steps)?;
+        let max_steps = options::max_steps(max_steps)?;
         let loaded = load_scene(scene).map_err(to_py)?;
         let grid = loaded.scene.grid;
         let mask_spec =
@@ -142,12 +142,13 @@ impl VectorCore {
 
     /// Resets every environment: `seeds[i]` seeds environment i's episodes (placements and,
     /// when `source_seeds` is given, its affordance noise). Returns `(observations, masks)`.
-    #[pyo3(signature = (seeds, source_seeds=None))]
+    #[pyo3(signature = (seeds, source_seeds=None, starts=None))]
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
         seeds: Vec<u64>,
         source_seeds: Option<Vec<u64>>,
+        starts: Option<Bound<'py, PyAny>>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyArray2<bool>>)> {
         let n = self.slots.get_mut().len();
         if seeds.len() != n || source_seeds.as_ref().is_some_and(|s| s.len() != n) {
@@ -157,6 +158,7 @@ impl VectorCore {
             )));
         }
         let grid = self.grid;
+        let starts = crate::options::start_states(&grid, starts.as_ref(), n)?;
         let mut codes = Vec::with_capacity(n);
         let mut bits = Vec::with_capacity(n);
         let spec = &self.mask_spec;
@@ -165,7 +167,11 @@ impl VectorCore {
                 slot.masks = spec.build(grid, s[i]);
             }
             slot.seeds = Pcg64Mcg::seed_from_u64(seeds[i]);
-            slot.state = slot.env.reset(slot.seeds.random());
+            let seed = slot.seeds.random();
+            slot.state = match &starts[i] {
+                None => slot.env.reset(seed),
+                Some(start) => slot.env.reset_to(seed, start).expect("a checked start"),
+            };
             slot.ended = false;
             codes.push(slot.state.0 as i64);
             bits.push(slot.mask());

@@ -122,29 +122,42 @@ pub fn observed_effect(
     }
 }
 
+impl PhysicsEnv {
+    /// Builds the world of `state` with the draw of `seed`, and starts an episode there.
+    fn start(&mut self, seed: u64, state: State) -> Result<StateCode, String> {
+        let draw = self.builder.draw(seed, &state);
+        let (mut world, mut arm) = self
+            .builder
+            .build_with(&state, &draw)
+            .map_err(|e| format!("the start state does not build physically: {e}"))?;
+        arm.share_lines(&self.lines);
+        if let Some(hooks) = &mut self.hooks {
+            world.set_step_hook(Some(hooks()));
+        }
+        self.state = state;
+        self.draw = draw;
+        self.world = Some((world, arm));
+        self.steps = 0;
+        self.last = None;
+        self.breakage = None;
+        Ok(self.scene.grid.encode(&self.state))
+    }
+}
+
 impl Env for PhysicsEnv {
     fn grid(&self) -> &Grid {
         &self.scene.grid
     }
 
     fn reset(&mut self, seed: u64) -> StateCode {
-        self.state = self.scene.initial_state(seed);
-        self.draw = self.builder.draw(seed, &self.state);
-        // The scene was checked when the environment was made, so its initial states build
-        // (and a draw only moves objects within their cells).
-        let (mut world, mut arm) = self
-            .builder
-            .build_with(&self.state, &self.draw)
-            .expect("the scene's initial states build");
-        arm.share_lines(&self.lines);
-        if let Some(hooks) = &mut self.hooks {
-            world.set_step_hook(Some(hooks()));
-        }
-        self.world = Some((world, arm));
-        self.steps = 0;
-        self.last = None;
-        self.breakage = None;
-        self.scene.grid.encode(&self.state)
+        let start = self.scene.initial_state(seed);
+        self.start(seed, start)
+            .expect("the scene's initial states build")
+    }
+
+    fn reset_to(&mut self, seed: u64, start: &State) -> Result<StateCode, String> {
+        tabletop_grid::check_start(&self.scene.grid, start)?;
+        self.start(seed, *start)
     }
 
     fn step(&mut self, action: Action) -> Step {

@@ -1,7 +1,7 @@
 //! The environment a command runs on: the grid rules or the physics.
 
 use anyhow::{Result, anyhow, bail};
-use tabletop_grid::{Action, ActionMask, Env, Grid, GridEnv, StateCode, Step};
+use tabletop_grid::{Action, ActionMask, Env, Grid, GridEnv, State, StateCode, Step};
 use tabletop_robot::PhysicsEnv;
 
 use crate::scene_file::LoadedScene;
@@ -83,6 +83,14 @@ impl Env for AnyEnv {
             AnyEnv::Grid(e) => e.reset(seed),
             AnyEnv::Physics(e) => e.reset(seed),
             AnyEnv::Sensing(e) => e.reset(seed),
+        }
+    }
+
+    fn reset_to(&mut self, seed: u64, start: &State) -> Result<StateCode, String> {
+        match self {
+            AnyEnv::Grid(e) => e.reset_to(seed, start),
+            AnyEnv::Physics(e) => e.reset_to(seed, start),
+            AnyEnv::Sensing(e) => e.reset_to(seed, start),
         }
     }
 

@@ -7,7 +7,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 
 use anyhow::{Result, anyhow, bail};
 use tabletop_camera::{Frame, Images, Renderer};
-use tabletop_grid::{Action, ActionMask, Effect, Env, Grid, StateCode, Step};
+use tabletop_grid::{Action, ActionMask, Effect, Env, Grid, State, StateCode, Step};
 use tabletop_models::CameraSpec;
 use tabletop_physics::{CameraConfig, Draw};
 use tabletop_robot::PhysicsEnv;
@@ -236,6 +236,17 @@ impl Sensing {
         &mut self.env
     }
 
+    /// An episode begun in `state`: its draw kept and its first frames rendered.
+    fn started(&mut self, state: StateCode) -> StateCode {
+        {
+            let mut sight = self.sight.lock();
+            sight.draw = Some(self.env.draw().clone());
+            sight.breakage = None;
+        }
+        self.look(state);
+        state
+    }
+
     /// Renders the world now as the current frames; the former current ones become `before`.
     fn look(&mut self, state: StateCode) {
         let mut sight = self.sight.lock();
@@ -260,13 +271,12 @@ impl Env for Sensing {
 
     fn reset(&mut self, seed: u64) -> StateCode {
         let state = self.env.reset(seed);
-        {
-            let mut sight = self.sight.lock();
-            sight.draw = Some(self.env.draw().clone());
-            sight.breakage = None;
-        }
-        self.look(state);
-        state
+        self.started(state)
+    }
+
+    fn reset_to(&mut self, seed: u64, start: &State) -> Result<StateCode, String> {
+        let state = self.env.reset_to(seed, start)?;
+        Ok(self.started(state))
     }
 
     fn step(&mut self, action: Action) -> Step {
