@@ -70,6 +70,11 @@ pub struct MethodArgs {
     /// away: a source's wrong labels that are independent of their neighbours' are outvoted.
     #[arg(long)]
     pub vote: bool,
+    /// Settle after τ episodes: once the goal is known, an episode explores with probability
+    /// exp(−k/τ), k the episodes since the known route last got shorter, and otherwise follows
+    /// the greedy policy (0: off; needs the guided exploration, as `--best` has).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub settle: f64,
     /// The project's best method: `--exploration guided --planning 50 --vote --mode adaptive`.
     #[arg(long, conflicts_with_all = ["mode", "lambda", "planning", "exploration", "vote"])]
     pub best: bool,
@@ -86,6 +91,7 @@ impl MethodArgs {
             planning: self.planning,
             exploration: self.exploration,
             vote: self.vote,
+            settle: self.settle,
             best: self.best,
         }
     }

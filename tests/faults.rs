@@ -148,6 +148,10 @@ fn a_train_killed_at_any_moment_resumes_to_the_uninterrupted_result() {
             "--affordances",
             "oracle",
             "--best",
+            // Settling keeps its episode counts in the experience file: resumed, it settles
+            // as the uninterrupted run does.
+            "--settle",
+            "20",
             "--episodes",
             "400",
             "--checkpoint-every",

@@ -58,6 +58,9 @@ pub struct ReproduceArgs {
     /// table, as it reads frames.
     #[arg(long)]
     camera_model: Option<String>,
+    /// Add the best method's columns again, settling after τ episodes (`--settle` of `train`).
+    #[arg(long)]
+    settle: Option<f64>,
     #[command(flatten)]
     sarsa: SarsaArgs,
     /// Learned affordance models compared beside the oracle, comma separated: mlp, transformer,
@@ -147,6 +150,7 @@ pub fn run(args: ReproduceArgs) -> Result<()> {
             .map(variation_by_name)
             .transpose()?,
         camera_model: args.camera_model.clone(),
+        settle: args.settle,
     };
     let _lock = tabletop_runs::output::OutputLock::acquire(&args.out)?;
     prepare_dir(&args.out, "report.json", args.force, &[])?;

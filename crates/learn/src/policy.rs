@@ -72,6 +72,14 @@ impl EpsilonGreedy {
         }
     }
 
+    /// The same with ε = 0: the greedy choice, every time.
+    pub fn greedy(&self) -> EpsilonGreedy {
+        EpsilonGreedy {
+            explore: Bernoulli::new(0.0).expect("0 is a probability"),
+            ..*self
+        }
+    }
+
     /// Algorithm 2 (Algorithm 1 when every action is afforded): with probability ε a uniform
     /// draw from `A_s`, else the greedy action. An empty `A_s` stands for all actions.
     #[inline(always)]

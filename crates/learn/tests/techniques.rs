@@ -261,6 +261,42 @@ fn returns_and_failures(scene: Scene, method: Method) -> Vec<(f64, usize)> {
     })
 }
 
+/// Per seed 0–3 of `method` on `scene` (1000 episodes): the mean training return over the last
+/// 100 episodes and the greedy return.
+fn training_and_greedy(scene: Scene, method: Method) -> Vec<(f64, f64)> {
+    let specs: Vec<_> = (0..4)
+        .map(|seed| spec(scene, method.clone(), 1000, seed))
+        .collect();
+    run_all(&specs, |_, r| {
+        let last: Vec<f64> = r.records.iter().rev().take(100).map(|e| e.ret).collect();
+        (
+            last.iter().sum::<f64>() / last.len() as f64,
+            r.evaluation.mean_std().mean,
+        )
+    })
+}
+
+/// Settling: on 3x2, seeds 0–3, the best method's training return over its last 100 episodes
+/// stays well below its greedy return (it keeps searching); settling after τ = 150 episodes
+/// without a shorter route brings every seed's within 0.05 of its greedy return, the greedy
+/// return still at least 0.75 (the optimum from the fixed start is 0.81).
+#[test]
+fn settling_brings_the_training_return_to_the_greedy_one() {
+    let scene = Scene::paper(3, 2).unwrap();
+    let best = Method::best(oracle(OracleNoise::Fixed));
+    let mut settled = best.clone();
+    settled.techniques.settle = 150.0;
+    let searching = training_and_greedy(scene, best);
+    let gap = |r: &[(f64, f64)]| r.iter().map(|(t, g)| g - t).sum::<f64>() / r.len() as f64;
+    assert!(gap(&searching) > 0.1, "{searching:?}");
+    for (seed, (training, greedy)) in training_and_greedy(scene, settled).into_iter().enumerate() {
+        assert!(
+            greedy - training < 0.05 && greedy >= 0.75,
+            "seed {seed}: training {training:.3}, greedy {greedy:.3}"
+        );
+    }
+}
+
 #[test]
 fn the_best_method_learns_5x1_with_few_failures() {
     let scene = Scene::paper(5, 1).unwrap();

@@ -75,6 +75,7 @@ impl SweepCore {
             model_steps,
             variation: None,
             camera_model: None,
+            settle: None,
         };
         let models = ModelsDir {
             dir: models,

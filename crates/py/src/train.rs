@@ -113,6 +113,7 @@ pub fn train<'py>(
                 planning: count("planning", planning)?,
                 exploration: parse("exploration", exploration, Exploration::parse)?,
                 vote,
+                settle: 0.0,
                 best,
             },
             sarsa: SarsaConfig {

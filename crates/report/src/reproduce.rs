@@ -55,6 +55,9 @@ pub struct ReproduceConfig {
     /// none, as `variation`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub camera: Option<CameraColumn>,
+    /// Settling τ (episodes): the best method's columns again, settling (left out when none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub settle: Option<f64>,
 }
 
 /// The camera-affordance column: one model, on the frames of every table.
@@ -128,10 +131,23 @@ impl ReproduceConfig {
                 columns.push((method, Some(learned)));
             }
         }
-        columns.push((Method::best(oracle), None));
-        if let Some(mlp) = self.learned.iter().find(|l| l.kind == "mlp") {
-            columns.push((Method::best(model(mlp)), Some(mlp)));
+        let mlp = self.learned.iter().find(|l| l.kind == "mlp");
+        let mut best = vec![(Method::best(oracle), None)];
+        if let Some(mlp) = mlp {
+            best.push((Method::best(model(mlp)), Some(mlp)));
         }
+        if let Some(tau) = self.settle {
+            let settled: Vec<_> = best
+                .iter()
+                .map(|(m, l)| {
+                    let mut m = m.clone();
+                    m.techniques.settle = tau;
+                    (m, *l)
+                })
+                .collect();
+            best.extend(settled);
+        }
+        columns.extend(best);
         if let Some(camera) = &self.camera {
             let cnn = AffordanceSpec::Model {
                 path: camera.path.clone(),

@@ -216,7 +216,10 @@ pub struct MethodOptions {
     pub exploration: Exploration,
     /// The neighbours' vote on each affordance label.
     pub vote: bool,
-    /// The project's best method; the mode and the techniques must then be left as they are.
+    /// Settling τ, in episodes (0: off); it may go with `best`.
+    pub settle: f64,
+    /// The project's best method; the mode and the other techniques must then be left as they
+    /// are.
     pub best: bool,
 }
 
@@ -231,6 +234,7 @@ impl Default for MethodOptions {
             planning: 0,
             exploration: Exploration::EpsilonGreedy,
             vote: false,
+            settle: 0.0,
             best: false,
         }
     }
@@ -252,7 +256,9 @@ impl MethodOptions {
                     "best = true is the project's best method (guided exploration, planning 50, the neighbours' vote, adaptive mode): it cannot be used with mode, lambda, planning, exploration or vote"
                 );
             }
-            Method::best(affordances)
+            let mut best = Method::best(affordances);
+            best.techniques.settle = self.settle;
+            best
         } else {
             Method {
                 affordances,
@@ -262,6 +268,7 @@ impl MethodOptions {
                     planning: self.planning,
                     exploration: self.exploration,
                     vote: self.vote,
+                    settle: self.settle,
                 },
             }
         };

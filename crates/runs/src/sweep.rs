@@ -50,6 +50,8 @@ pub struct SweepOptions {
     pub variation: Option<VariationConfig>,
     /// A camera model file, the best method's shield in a column of its own (physics only).
     pub camera_model: Option<String>,
+    /// Settling τ: the best method's columns again, settling after τ episodes.
+    pub settle: Option<f64>,
 }
 
 /// Where a sweep's learned models are: trained into `dir` and reused when they match, or,
@@ -127,7 +129,13 @@ impl Sweep {
             learned: Vec::new(),
             variation: None,
             camera: None,
+            settle: options.settle,
         };
+        if let Some(tau) = options.settle
+            && !(tau > 0.0 && tau.is_finite())
+        {
+            anyhow::bail!("--settle {tau} is out of range: expected a number of episodes > 0");
+        }
         if let Some(path) = &options.camera_model {
             config.camera = Some(camera_column(path, &options.backend, &loaded)?);
         }

@@ -13,9 +13,11 @@ use crate::planning::Sweeper;
 /// `u64` states the steps estimate was fitted on, `u64` fits, `u32` weights (0: none) and each
 /// `f64` weight; (version 3) `u32` times the search's pruning was relaxed; (version 4) `u32`
 /// steps of the shortest known route from the last episode's start (`u32::MAX`: none yet);
-/// last, the CRC-32 of everything before it. Version 1 (no estimate), 2 (no relaxing) and 3 (no
-/// route: a resumed run then missed the first route that got shorter) files are read.
-pub const EXPERIENCE_VERSION: u32 = 4;
+/// (version 5) `u64` episodes begun, `u64` the episode the route was found or last got shorter
+/// in (what settling weighs); last, the CRC-32 of everything before it. Version 1 (no
+/// estimate), 2 (no relaxing), 3 (no route: a resumed run then missed the first route that got
+/// shorter) and 4 (no episode counts: a resumed settling run counts from the resume) are read.
+pub const EXPERIENCE_VERSION: u32 = 5;
 const EXPERIENCE_MAGIC: &[u8; 8] = b"TTEXPERI";
 
 impl Experience {
@@ -42,6 +44,8 @@ impl Experience {
         }
         out.extend_from_slice(&self.relaxed.to_le_bytes());
         out.extend_from_slice(&self.route.unwrap_or(u32::MAX).to_le_bytes());
+        out.extend_from_slice(&self.episodes.to_le_bytes());
+        out.extend_from_slice(&self.improved_at.to_le_bytes());
         let crc = crc32fast::hash(&out);
         out.extend_from_slice(&crc.to_le_bytes());
         out
@@ -122,7 +126,8 @@ impl Experience {
             let after = match version {
                 2 => 0,
                 3 => 4,
-                _ => 8,
+                4 => 8,
+                _ => 24,
             };
             if n != 0 && n != crate::heuristic::feature_count(grid) || n * 8 + after != r.0.len() {
                 return Err(format!(
@@ -150,6 +155,16 @@ impl Experience {
         }
         if version >= 4 {
             experience.route = Some(r.u32()?).filter(|&steps| steps != u32::MAX);
+        }
+        if version >= 5 {
+            experience.episodes = r.u64()?;
+            experience.improved_at = r.u64()?;
+            if experience.improved_at > experience.episodes {
+                return Err(format!(
+                    "it claims the route got shorter in episode {} of {}",
+                    experience.improved_at, experience.episodes
+                ));
+            }
         }
         experience.model = model;
         experience.sweeper = Sweeper::from_entries(&entries);

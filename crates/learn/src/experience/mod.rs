@@ -3,6 +3,7 @@
 //! transitions seen so far, frontier exploration, and a shield that experience corrects. All off
 //! by default: then the learner is the paper's, on its own fast loop.
 
+use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use tabletop_grid::{Action, ActionMask, Affordances, Env, Grid, StateCode};
@@ -72,6 +73,15 @@ pub struct Techniques {
     /// The shield takes each action's label by majority over the state and the states one
     /// dirty cell away ([`crate::vote`]): the source's independent wrong labels are outvoted.
     pub vote: bool,
+    /// Settling, τ in episodes (0: off): once the goal is known, an episode explores (the
+    /// search for shorter routes, ε-greedy choices) with probability `exp(−k/τ)`, `k` the
+    /// episodes since the known route last got shorter; the others follow the greedy policy.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub settle: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Techniques {
@@ -83,6 +93,7 @@ impl Techniques {
         planning: 50,
         exploration: Exploration::Guided,
         vote: true,
+        settle: 0.0,
     };
 
     /// The paper's method: none of them.
@@ -97,6 +108,17 @@ impl Techniques {
                 "lambda = {} is out of range: expected a number in [0, 1]",
                 self.lambda
             ));
+        }
+        if !(self.settle >= 0.0 && self.settle.is_finite()) {
+            return Err(format!(
+                "settle = {} is out of range: expected a number of episodes ≥ 0 (0: off)",
+                self.settle
+            ));
+        }
+        if self.settle > 0.0 && self.exploration != Exploration::Guided {
+            return Err(
+                "settle weighs the guided search for shorter routes against its cost: it needs exploration = guided".into(),
+            );
         }
         if mode == Mode::Adaptive && self.exploration == Exploration::EpsilonGreedy {
             return Err(
@@ -120,6 +142,9 @@ impl Techniques {
         }
         if self.vote {
             parts.push("vote".into());
+        }
+        if self.settle > 0.0 {
+            parts.push(format!("settle {}", self.settle));
         }
         parts.join(" + ")
     }
@@ -149,6 +174,11 @@ pub struct Experience {
     /// The voted labels of known states (kept only while the run lasts: they are worked out
     /// again, the same, after a resume).
     votes: VoteCache,
+    /// Episodes begun, and the one in which the known route was found or last got shorter.
+    episodes: u64,
+    improved_at: u64,
+    /// Whether this episode explores; with settling, drawn at its start.
+    exploring: bool,
 }
 
 /// The afforded set a shield keeps to: the source's, corrected by experience in adaptive mode;
@@ -258,6 +288,9 @@ impl Experience {
             fits: 0,
             relaxed: 0,
             votes: VoteCache::default(),
+            episodes: 0,
+            improved_at: 0,
+            exploring: true,
         }
     }
 
@@ -291,6 +324,13 @@ impl Experience {
         if self.guided() && self.model.goal_found() {
             self.refit(env.grid(), s);
         }
+        // Settling: exploring is worth less the longer it has found nothing shorter.
+        self.exploring = true;
+        if self.techniques.settle > 0.0 && self.route.is_some() {
+            let k = self.episodes.saturating_sub(self.improved_at) as f64;
+            self.exploring = rng.random::<f64>() < (-k / self.techniques.settle).exp();
+        }
+        self.episodes += 1;
         let grid = *env.grid();
         let mut choice = self.choose(q, policy, mode, s, 0, &grid, gamma, affordances, rng);
         loop {
@@ -379,6 +419,9 @@ impl Experience {
         if matches!((route, self.route), (Some(new), Some(old)) if new < old) {
             self.relaxed = 0;
         }
+        if route.is_some_and(|new| self.route.is_none_or(|old| new < old)) {
+            self.improved_at = self.episodes;
+        }
         self.route = route;
         let with_route = to_goal.iter().filter(|&&k| k != u32::MAX).count();
         if self.estimate.is_none() || with_route * 10 >= self.fitted_on * 11 {
@@ -416,15 +459,19 @@ impl Experience {
             };
             let search = match (model.goal_found(), self.route) {
                 (false, _) => Some((Target::Deepest, self.max_steps, mode == Mode::Adaptive)),
-                (true, Some(route)) if self.guided() && self.estimate.is_some() => Some((
-                    Target::Shortest {
-                        estimate: &estimate,
-                        weight: PRUNE_WEIGHT - RELAX_STEP * self.relaxed as f64,
-                        key: self.fits << 8 | self.relaxed as u64,
-                    },
-                    route.min(self.max_steps),
-                    false,
-                )),
+                (true, Some(route))
+                    if self.guided() && self.estimate.is_some() && self.exploring =>
+                {
+                    Some((
+                        Target::Shortest {
+                            estimate: &estimate,
+                            weight: PRUNE_WEIGHT - RELAX_STEP * self.relaxed as f64,
+                            key: self.fits << 8 | self.relaxed as u64,
+                        },
+                        route.min(self.max_steps),
+                        false,
+                    ))
+                }
                 _ => None,
             };
             if let Some((target, bound, forbidden_too)) = search {
@@ -475,6 +522,12 @@ impl Experience {
             }
         }
         let all = grid.all_actions();
+        // A settled episode follows the greedy policy.
+        let policy = if self.exploring {
+            policy
+        } else {
+            policy.greedy()
+        };
         policy.select(
             q.row(s),
             s,
