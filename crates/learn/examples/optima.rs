@@ -3,9 +3,7 @@
 //!
 //! `cargo run --release -p tabletop-learn --example optima`
 
-use std::collections::{HashSet, VecDeque};
-
-use tabletop_grid::{Scene, Status};
+use tabletop_grid::{Scene, route_return, shortest_route};
 
 fn main() {
     for (w, h) in [
@@ -19,26 +17,12 @@ fn main() {
         (3, 3),
     ] {
         let scene = Scene::paper(w, h).expect("a paper size");
-        let grid = &scene.grid;
-        let start = scene.initial_state(0);
-        let mut seen = HashSet::from([grid.encode(&start).0]);
-        let mut queue = VecDeque::from([(start, 0u32)]);
-        let steps = 'search: loop {
-            let (state, d) = queue.pop_front().expect("the final state is reachable");
-            for &action in grid.actions() {
-                let t = grid.transition(&state, action);
-                match t.status {
-                    Status::Final => break 'search d + 1,
-                    Status::Failed => {}
-                    Status::Running => {
-                        if seen.insert(grid.encode(&t.next).0) {
-                            queue.push_back((t.next, d + 1));
-                        }
-                    }
-                }
-            }
-        };
-        let ret = 1.0 - 0.01 * (steps - 1) as f64;
-        println!("{w}x{h}: {steps} steps, greedy return {ret:.2}");
+        match shortest_route(&scene.grid, &scene.initial_state(0), 1 << 26) {
+            Some(steps) => println!(
+                "{w}x{h}: {steps} steps, greedy return {:.2}",
+                route_return(steps)
+            ),
+            None => println!("{w}x{h}: not found within 2^26 states"),
+        }
     }
 }

@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
-use tabletop_grid::{AffordanceTable, Env, Scene};
+use tabletop_grid::{AffordanceTable, Env, Scene, route_return, shortest_route};
 use tabletop_learn::{
     AffordanceSource, AffordanceSpec, MeanStd, Method, Mode, RunSpec, SarsaConfig, TrainingSummary,
     moving_average, run_all_with,
@@ -213,7 +213,13 @@ pub struct TableIIIRow {
     pub size: String,
     pub states: u64,
     pub pairs: u64,
+    /// The shortest route from the fixed start, in steps (breadth-first over the rules); none
+    /// where the search passed [`OPTIMUM_BUDGET`] states.
+    pub optimum: Option<u32>,
 }
+
+/// States the search for a table's optimum may visit.
+pub const OPTIMUM_BUDGET: usize = 1 << 22;
 
 /// One method on one table size, over all seeds.
 #[derive(Clone, Debug, Serialize)]
@@ -396,6 +402,7 @@ pub fn assemble(config: &ReproduceConfig, digests: Vec<RunDigest>) -> PaperRepor
                 size: name.clone(),
                 states: scene.grid.state_count(),
                 pairs: scene.grid.pair_count(),
+                optimum: shortest_route(&scene.grid, &scene.initial_state(0), OPTIMUM_BUDGET),
             })
             .collect(),
         sizes,
@@ -503,12 +510,31 @@ impl PaperReport {
             );
         }
         md += "## Table III: state space\n\n";
-        let mut t = Table::new(["Dimensions", "Total states", "Total (state, action) pairs"]);
+        let mut t = Table::new([
+            "Dimensions",
+            "Total states",
+            "Total (state, action) pairs",
+            "Optimum from the start (steps, return)",
+        ]);
         for row in &self.table_iii {
             t.row([
                 row.size.clone(),
                 thousands(row.states),
                 thousands(row.pairs),
+                match row.optimum {
+                    Some(steps) if steps <= c.max_steps => {
+                        format!("{steps}, {:.2}", route_return(steps))
+                    }
+                    Some(steps) => format!(
+                        "{steps}, {:.2}: longer than an episode's {} steps",
+                        route_return(steps),
+                        c.max_steps
+                    ),
+                    None => format!(
+                        "not searched (over {} states)",
+                        thousands(OPTIMUM_BUDGET as u64)
+                    ),
+                },
             ]);
         }
         md += &t.render();
