@@ -214,6 +214,22 @@ fn bad_input_gets_one_clear_error_and_writes_nothing() {
             "expected a whole number of backups ≥ 0",
         ),
         (
+            vec![
+                "--scene",
+                "scenes/3x1.toml",
+                "--best",
+                "--affordances",
+                "oracle",
+                "--settle",
+                "-1",
+            ],
+            "--settle -1 is out of range: expected a number of episodes ≥ 0",
+        ),
+        (
+            vec!["--scene", "scenes/3x1.toml", "--settle", "10"],
+            "it needs exploration = guided",
+        ),
+        (
             vec!["--scene", "scenes/3x1.toml", "--exploration", "curious"],
             "expected epsilon-greedy, frontier or guided",
         ),

@@ -276,23 +276,26 @@ fn training_and_greedy(scene: Scene, method: Method) -> Vec<(f64, f64)> {
     })
 }
 
-/// Settling: on 3x2, seeds 0–3, the best method's training return over its last 100 episodes
-/// stays well below its greedy return (it keeps searching); settling after τ = 150 episodes
-/// without a shorter route brings every seed's within 0.05 of its greedy return, the greedy
-/// return still at least 0.75 (the optimum from the fixed start is 0.81).
+/// Settling: on 5x1, seeds 0–3, the best method's training return over its last 100 episodes
+/// stays below the optimum's (it keeps searching); settling after τ = 150 episodes without a
+/// shorter route brings every seed's within 0.05 of the optimum from the fixed start (18 steps,
+/// 0.83) and of its own greedy return.
 #[test]
-fn settling_brings_the_training_return_to_the_greedy_one() {
-    let scene = Scene::paper(3, 2).unwrap();
+fn settling_brings_the_training_return_to_the_optimum() {
+    let scene = Scene::paper(5, 1).unwrap();
+    let optimum = tabletop_grid::shortest_route(&scene.grid, &scene.initial_state(0), 1 << 20)
+        .map(tabletop_grid::route_return)
+        .unwrap();
     let best = Method::best(oracle(OracleNoise::Fixed));
     let mut settled = best.clone();
     settled.techniques.settle = 150.0;
     let searching = training_and_greedy(scene, best);
-    let gap = |r: &[(f64, f64)]| r.iter().map(|(t, g)| g - t).sum::<f64>() / r.len() as f64;
-    assert!(gap(&searching) > 0.1, "{searching:?}");
+    let mean_gap = searching.iter().map(|(t, _)| optimum - t).sum::<f64>() / 4.0;
+    assert!(mean_gap > 0.05, "{searching:?}");
     for (seed, (training, greedy)) in training_and_greedy(scene, settled).into_iter().enumerate() {
         assert!(
-            greedy - training < 0.05 && greedy >= 0.75,
-            "seed {seed}: training {training:.3}, greedy {greedy:.3}"
+            optimum - training < 0.05 && greedy - training < 0.01,
+            "seed {seed}: training {training:.3}, greedy {greedy:.3}, optimum {optimum:.2}"
         );
     }
 }
