@@ -232,6 +232,9 @@ pub struct MethodReport {
     pub training_failures: MeanStd,
     /// Mean return of the last 100 training episodes, per run.
     pub last_100_return: MeanStd,
+    /// The reward collected over the whole of training, per run: the area under the training
+    /// curve, what a robot pays while it learns.
+    pub collected_reward: MeanStd,
     /// Training episodes that reached the final state, per run.
     pub training_finals: MeanStd,
     /// Exploratory draws that affordances restricted, per run.
@@ -439,6 +442,7 @@ fn method_report(method: &Method, runs: &[RunDigest]) -> MethodReport {
         evaluation_success_rate: per_run(&|r| r.eval_success).mean,
         training_failures: per_run(&|r| r.summary.failures as f64),
         last_100_return: per_run(&|r| r.summary.mean_return_last_100),
+        collected_reward: per_run(&|r| r.summary.mean_return * f64::from(r.summary.episodes)),
         training_finals: per_run(&|r| r.summary.finals as f64),
         restricted_explorations: per_run(&|r| r.summary.restricted_explorations as f64),
         seeds_solved: runs
@@ -604,6 +608,15 @@ impl PaperReport {
         section("Training: mean return of the last 100 episodes", &|m| {
             m.last_100_return.to_string()
         });
+        section(
+            "Training: reward collected over the whole run (the area under the training curve)",
+            &|m| {
+                format!(
+                    "{:.0} ± {:.0}",
+                    m.collected_reward.mean, m.collected_reward.std
+                )
+            },
+        );
         section(
             "Training: exploratory draws restricted by affordances per run",
             &|m| format!("{:.0}", m.restricted_explorations.mean),
