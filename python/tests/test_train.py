@@ -25,6 +25,17 @@ def test_the_best_method_learns_5x1(tmp_path):
     assert result.summary["evaluation"]["returns"]["mean"] >= 0.7
 
 
+def test_settling_is_the_command_lines(tmp_path, cli):
+    args = dict(affordances="oracle", best=True, settle=150.0, seed=2)
+    result = tabletop.train("5x1", out=tmp_path / "settled", **args)
+    cli("train", "--scene", "scenes/5x1.toml", "--affordances", "oracle", "--best", "--settle", "150",
+        "--seed", "2", "--out", str(tmp_path / "cli"))
+    assert (tmp_path / "cli" / "episodes.csv").read_text() == (result.path / "episodes.csv").read_text()
+    assert "settle = 150" in (result.path / "config.toml").read_text()
+    with pytest.raises(ValueError, match="needs exploration = guided"):
+        tabletop.train("3x1", out=tmp_path / "bad", settle=10.0)
+
+
 def test_a_finished_run_is_not_replaced_without_force(tmp_path):
     tabletop.train("3x1", out=tmp_path / "r", episodes=5)
     with pytest.raises(ValueError, match="already holds a run"):
