@@ -52,6 +52,22 @@ def run_runs(options: dict[str, Any], models: dict[str, bytes], indices: list[in
         return core.run(indices, threads=threads)
 
 
+def warm_up_nodes(ray, cpus: int) -> None:
+    """Starts one of this job's workers on every live node before the sweep's tasks go out: a
+    node whose first worker is still starting when short tasks arrive sees them all taken by
+    the nodes that are ready (Ray starts workers per job, on demand)."""
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    ready = ray.remote(num_cpus=cpus)(_ready)
+    nodes = [n["NodeID"] for n in ray.nodes() if n["Alive"] and n["Resources"].get("CPU", 0) >= cpus]
+    ray.get([ready.options(scheduling_strategy=NodeAffinitySchedulingStrategy(node, soft=True)).remote()
+             for node in nodes])
+
+
+def _ready() -> None:
+    """A Ray task that does nothing: its worker is then started."""
+
+
 def run_runs_on_node(options, models, indices, threads):
     """A Ray task: `run_runs`, and the address of the node that ran it."""
     import ray
@@ -110,6 +126,7 @@ def sweep(
                 ignore_reinit_error=True,
             )
             count = tasks or max(1, 4 * int(ray.cluster_resources().get("CPU", 1)))
+            warm_up_nodes(ray, task_threads or 1)
             # SPREAD: every node gets tasks from the start, rather than the driver's own node
             # taking short tasks as fast as they come (Ray's default prefers it).
             remote = ray.remote(max_retries=5, num_cpus=task_threads or 1, scheduling_strategy="SPREAD")(
