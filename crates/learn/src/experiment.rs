@@ -138,11 +138,14 @@ impl RunSpec {
 
     /// Trains on `env` (any backend of this spec's scene), then evaluates the greedy policy.
     pub fn run_on<E: Env, O: Observer + ?Sized>(&self, env: &mut E, observer: &mut O) -> RunResult {
-        let affordances = self
-            .method
+        self.run_with(env, self.affordance_source(), observer)
+    }
+
+    /// This run's affordance source, seeded from its seed.
+    pub fn affordance_source(&self) -> AffordanceSource {
+        self.method
             .affordances
-            .build_for_run(self.scene.grid, self.seed);
-        self.run_with(env, affordances, observer)
+            .build_for_run(self.scene.grid, self.seed)
     }
 
     /// [`RunSpec::run_on`] with an affordance source made with the environment (a camera
@@ -190,13 +193,7 @@ pub fn run_all_on<E: Env, T: Send>(
 ) -> Vec<T> {
     run_all_with(
         specs,
-        |spec| {
-            let source = spec
-                .method
-                .affordances
-                .build_for_run(spec.scene.grid, spec.seed);
-            (make_env(spec), source)
-        },
+        |spec| (make_env(spec), spec.affordance_source()),
         keep,
     )
 }

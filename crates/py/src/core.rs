@@ -310,9 +310,7 @@ impl Core {
 
     /// Checks a start state as `reset` would take it, changing nothing.
     fn check_start(&self, start: Bound<'_, PyAny>) -> PyResult<()> {
-        let start = options::start_state(&self.grid, &start)?;
-        tabletop_grid::check_start(&self.grid, &start)
-            .map_err(|e| PyValueError::new_err(format!("reset options[\"state\"]: {e}")))
+        options::checked_start(&self.grid, &start).map(|_| ())
     }
 
     /// Starts an episode: `seed` draws random placements, `source_seed` (when given) redraws
@@ -326,14 +324,10 @@ impl Core {
         source_seed: Option<u64>,
         start: Option<Bound<'py, PyAny>>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
+        // Refused before anything changes.
         let start = start
-            .map(|s| options::start_state(&self.grid, &s))
+            .map(|s| options::checked_start(&self.grid, &s))
             .transpose()?;
-        if let Some(start) = &start {
-            // Refused before anything changes.
-            tabletop_grid::check_start(&self.grid, start)
-                .map_err(|e| PyValueError::new_err(format!("reset options[\"state\"]: {e}")))?;
-        }
         if let Some(s) = source_seed {
             *self.masks.get_mut() = self.mask_spec.build(self.grid, s);
         }

@@ -154,6 +154,14 @@ pub fn start_state(grid: &Grid, start: &Bound<'_, PyAny>) -> PyResult<State> {
     Ok(state)
 }
 
+/// [`start_state`], checked as a start ([`tabletop_grid::check_start`]).
+pub fn checked_start(grid: &Grid, start: &Bound<'_, PyAny>) -> PyResult<State> {
+    let state = start_state(grid, start)?;
+    tabletop_grid::check_start(grid, &state)
+        .map_err(|e| PyValueError::new_err(format!("reset options[\"state\"]: {e}")))?;
+    Ok(state)
+}
+
 /// `reset(options={"state": …})` of a vector env: one start per environment (a list whose
 /// entries are codes, decoded states or None for the scene's start), or one for all. Each is
 /// checked as a start before any environment is reset.
@@ -166,10 +174,7 @@ pub fn start_states(
         if s.is_none() {
             return Ok(None);
         }
-        let state = start_state(grid, s)?;
-        tabletop_grid::check_start(grid, &state)
-            .map_err(|e| PyValueError::new_err(format!("reset options[\"state\"]: {e}")))?;
-        Ok(Some(state))
+        checked_start(grid, s).map(Some)
     };
     let Some(starts) = starts else {
         return Ok(vec![None; n]);

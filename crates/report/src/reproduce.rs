@@ -287,13 +287,7 @@ pub fn reproduce<E: Env>(
 ) -> PaperReport {
     let specs = config.specs();
     let all: Vec<usize> = (0..specs.len()).collect();
-    let make_run = |spec: &RunSpec| {
-        let source = spec
-            .method
-            .affordances
-            .build_for_run(spec.scene.grid, spec.seed);
-        (make_env(spec), source)
-    };
+    let make_run = |spec: &RunSpec| (make_env(spec), spec.affordance_source());
     let digests = run_digests(config, &all, make_run, &|_, _| on_run_done());
     assemble(config, digests.into_iter().map(|(_, d)| d).collect())
 }

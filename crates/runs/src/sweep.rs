@@ -238,11 +238,7 @@ impl Sweep {
                         .expect("the scene was checked"),
                 )),
             };
-            let source = spec
-                .method
-                .affordances
-                .build_for_run(spec.scene.grid, spec.seed);
-            (env, source)
+            (env, spec.affordance_source())
         };
         run_digests(&self.config, indices, make_run, on_done)
     }
