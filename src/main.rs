@@ -54,6 +54,9 @@ enum Command {
     Render(cmd::render::RenderArgs),
     /// Learned contextual affordances: train a model on a dataset, or evaluate one.
     Affordances(cmd::affordances::AffordancesArgs),
+    /// The README's and the guide's tables of results and speeds, written from the JSON of runs
+    /// and benches.
+    Docs(cmd::docs::DocsArgs),
 }
 
 fn main() -> ExitCode {
@@ -80,6 +83,7 @@ fn main() -> ExitCode {
         Command::Record(args) => cmd::record::run(args),
         Command::Render(args) => cmd::render::run(args),
         Command::Affordances(args) => cmd::affordances::run(args),
+        Command::Docs(args) => cmd::docs::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

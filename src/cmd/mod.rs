@@ -5,6 +5,7 @@ pub mod bench_camera_model;
 pub mod check;
 pub mod check_sweep;
 pub mod dataset;
+pub mod docs;
 pub mod eval;
 pub mod record;
 pub mod render;

@@ -1,6 +1,7 @@
 //! Reports: learning-curve plots (headless PNG with an embedded font) and the paper's
 //! reproduction — its experiment grid, tables and Figure-2-style plots.
 
+pub mod docs;
 mod markdown;
 mod plot;
 mod report_markdown;
