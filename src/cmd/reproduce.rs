@@ -16,7 +16,7 @@ use crate::progress::bar;
 
 #[derive(Args)]
 pub struct ReproduceArgs {
-    /// Output folder: report.md, report.json and one figure_<size>.png per table size.
+    /// Output folder: report.md, report.json and one `figure_<size>.png` per table size.
     #[arg(long)]
     out: PathBuf,
     /// Seeds per table size and method.

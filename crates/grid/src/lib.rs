@@ -6,6 +6,17 @@
 //! single-integer encoding, the actions, the transition rules with their failed states, the
 //! paper's reward, the Gymnasium-shaped [`Env`] trait and [`GridEnv`], which implements it from
 //! the rules alone. It has no physics and does no I/O.
+//!
+//! ```
+//! use tabletop_grid::{Action, Env, GridEnv, Scene, Status};
+//!
+//! // The paper's 3x1 table: the arm and the sponge on cell 0, the cup on cell 1, all dirty.
+//! let mut env = GridEnv::new(Scene::paper(3, 1).unwrap(), 100);
+//! env.reset(0);
+//! let step = env.step(Action::PickUp); // picks the sponge up
+//! assert_eq!(step.info.status, Status::Running);
+//! assert!((step.reward - -0.01).abs() < 1e-6);
+//! ```
 
 mod action;
 mod affordance;

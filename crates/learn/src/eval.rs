@@ -5,10 +5,11 @@ use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use tabletop_grid::{Affordances, Env};
 
+use crate::episode::{EpisodeRecord, Outcome};
 use crate::metrics::MeanStd;
 use crate::policy::{EpsilonGreedy, Mode};
 use crate::qtable::QTable;
-use crate::sarsa::{EVAL_STREAM, EpisodeRecord, Outcome};
+use crate::sarsa::EVAL_STREAM;
 use crate::seed::{episode_seed, stream_seed};
 
 /// The greedy policy's episodes.

@@ -4,12 +4,13 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tabletop_grid::{Env, GridEnv, Scene};
 
+use crate::episode::{EpisodeRecord, NoObserver, Observer};
 use crate::eval::{Evaluation, evaluate};
 use crate::experience::Techniques;
 use crate::oracle::OracleNoise;
 use crate::policy::Mode;
 use crate::qtable::QTable;
-use crate::sarsa::{EpisodeRecord, Learner, NoObserver, Observer, SarsaConfig, train};
+use crate::sarsa::{Learner, SarsaConfig, train};
 use crate::source::{AffordanceSource, AffordanceSpec};
 
 /// How a run learns: its affordance source, where affordances restrict the choice, and the

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::sarsa::{EpisodeRecord, Outcome};
+use crate::episode::{EpisodeRecord, Outcome};
 
 /// Mean and standard deviation (population, as NumPy's default) of a sample.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -54,7 +54,7 @@ impl QTable {
     }
 
     /// The storage a run of at most `visits` environment steps needs: dense (one row per code)
-    /// when it fits `dense_budget` and the codes are at most [`DENSE_VISIT_RATIO`] times the
+    /// when it fits `dense_budget` and the codes are at most `DENSE_VISIT_RATIO` times the
     /// states the run can visit, else sparse over the visited states.
     pub fn for_run(grid: &Grid, dense_budget: u64, visits: u64) -> QTable {
         let dense = grid.pair_count().saturating_mul(4) <= dense_budget

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::{CameraConfig, validate_cameras};
-use crate::variation::VariationConfig;
+use crate::variation_config::VariationConfig;
 
 /// The world's settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -449,21 +449,33 @@ impl PhysicsConfig {
 }
 
 impl PhysicsConfig {
+    /// This configuration with the cup's and the sponge's masses and frictions scaled by the
+    /// factors given (cup first), and the cup's breakage thresholds by `fragility`: what a
+    /// variation draw changes.
+    pub fn scaled(&self, masses: [f32; 2], frictions: [f32; 2], fragility: f32) -> PhysicsConfig {
+        let mut c = self.clone();
+        c.cup.mass *= masses[0];
+        c.sponge.mass *= masses[1];
+        c.cup.friction *= frictions[0];
+        c.sponge.friction *= frictions[1];
+        // Fragility is what the cup takes before it breaks; how far it may lean before it
+        // falls is its shape's.
+        c.breakage.table_impulse *= fragility;
+        c.breakage.contact_impulse *= fragility;
+        c
+    }
+
     /// A world at either end of every varied range must still be valid: a varied mass or
     /// threshold stays inside its field's range.
     fn check_variation_ends(&self) -> Result<(), String> {
         let v = &self.variation;
         for (end, sign) in [("lower", -1.0), ("upper", 1.0)] {
             let factor = |range: f32| 1.0 + sign * range;
-            let extreme = crate::variation::Draw {
-                cup_mass: factor(v.mass),
-                sponge_mass: factor(v.mass),
-                cup_friction: factor(v.friction),
-                sponge_friction: factor(v.friction),
-                fragility: factor(v.fragility),
-                ..crate::variation::Draw::none()
-            }
-            .applied_to(self);
+            let extreme = self.scaled(
+                [factor(v.mass); 2],
+                [factor(v.friction); 2],
+                factor(v.fragility),
+            );
             for (field, value, range) in extreme.ranged() {
                 if !range.accepts(value) {
                     return Err(format!(

@@ -1,6 +1,20 @@
 //! The physical tabletop: a rapier3d world with a table whose top carries the W×H grid, an arm
 //! loaded from URDF and driven by joint motors, a cup and a sponge, a suction grasp, a breakage
 //! check standing in for "broken cup", and dirt that the sponge wipes. It knows no grid rules.
+//!
+//! ```
+//! use tabletop_physics::{ArmModel, PhysicsConfig, World};
+//!
+//! // The shipped arm over a 3x1 table, the cup on cell 1 and the sponge on cell 0, stepped
+//! // for a tenth of a second at 240 Hz.
+//! let model = ArmModel::builtin();
+//! let mut world = World::new(&PhysicsConfig::default(), 3, 1, &model, 1, 0)?;
+//! for _ in 0..24 {
+//!     world.step()?;
+//! }
+//! assert!((world.time() - 0.1).abs() < 1e-6);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 mod arm;
 mod breakage;
@@ -13,6 +27,7 @@ mod fold;
 mod layout;
 mod tool;
 mod variation;
+mod variation_config;
 mod world;
 
 pub use arm::{Arm, ArmJoint, ArmModel, BUILTIN_URDF, urdf_pose};
@@ -25,7 +40,8 @@ pub use config::{
 pub use dirt::Dirt;
 pub use error::PhysicsError;
 pub use layout::TableLayout;
-pub use variation::{Draw, VariationConfig};
+pub use variation::Draw;
+pub use variation_config::VariationConfig;
 pub use world::{Object, StepHook, World};
 
 /// rapier's math types, re-exported so that users need not depend on rapier to read poses.

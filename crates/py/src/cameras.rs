@@ -11,7 +11,7 @@ use tabletop_physics::World;
 use tabletop_robot::WorldBuilder;
 use tabletop_runs::LoadedScene;
 
-use crate::core::load_scene;
+use crate::scenes::load_scene;
 
 use crate::errors::to_py;
 

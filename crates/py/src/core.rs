@@ -13,54 +13,14 @@ use tabletop_learn::{AffordanceSource, OracleNoise};
 use tabletop_record::{GridStepLog, Recorder};
 use tabletop_robot::{PhysicsEnv, WorldBuilder};
 use tabletop_runs::config::{affordance_spec, load_affordances};
-use tabletop_runs::scene_file::{self, LARGER_SCENES, LoadedScene, PAPER_SCENES};
 use tabletop_runs::{AnyEnv, BACKENDS};
 
 use crate::cameras::{CameraRig, CameraSpec, scene_renderer};
 use crate::errors::{reset_needed, to_py};
 use crate::exclusive::Exclusive;
 use crate::options::{self, Observation, Table};
+use crate::scenes::load_scene;
 use crate::step_info::{Names, mask_array, parse_action, step_cost, variation_dict};
-
-/// A scene by a shipped size (`3x1`) or a scene file's path.
-pub fn load_scene(scene: &str) -> anyhow::Result<LoadedScene> {
-    let shipped = PAPER_SCENES
-        .iter()
-        .chain(&LARGER_SCENES)
-        .any(|(n, _)| *n == scene);
-    if shipped {
-        scene_file::paper_scene(scene)
-    } else if Path::new(scene).exists() || scene.ends_with(".toml") {
-        scene_file::load(Path::new(scene))
-    } else {
-        let sizes: Vec<_> = PAPER_SCENES
-            .iter()
-            .chain(&LARGER_SCENES)
-            .map(|(n, _)| *n)
-            .collect();
-        anyhow::bail!(
-            "unknown scene `{scene}`: give a shipped table size ({}) or a scene file (.toml)",
-            sizes.join(", ")
-        )
-    }
-}
-
-/// The shipped table sizes: the paper's, then the larger ones.
-#[pyfunction]
-pub fn shipped_scenes() -> (Vec<&'static str>, Vec<&'static str>) {
-    (
-        PAPER_SCENES.iter().map(|(n, _)| *n).collect(),
-        LARGER_SCENES.iter().map(|(n, _)| *n).collect(),
-    )
-}
-
-/// `((width, height, states, actions, features), source)` of a scene, without building a
-/// backend.
-#[pyfunction]
-pub fn scene_info(scene: &str) -> PyResult<(Table, String)> {
-    let loaded = load_scene(scene).map_err(to_py)?;
-    Ok((options::table(&loaded.scene.grid), loaded.source))
-}
 
 /// Where an environment's masks come from.
 pub enum Masks {

@@ -10,6 +10,7 @@ mod errors;
 mod exclusive;
 mod options;
 mod physics_vector;
+mod scenes;
 mod step_info;
 mod sweep;
 mod train;
@@ -23,8 +24,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vector::VectorCore>()?;
     m.add_class::<physics_vector::PhysicsVectorCore>()?;
     m.add_class::<sweep::SweepCore>()?;
-    m.add_function(wrap_pyfunction!(core::shipped_scenes, m)?)?;
-    m.add_function(wrap_pyfunction!(core::scene_info, m)?)?;
+    m.add_function(wrap_pyfunction!(scenes::shipped_scenes, m)?)?;
+    m.add_function(wrap_pyfunction!(scenes::scene_info, m)?)?;
     m.add_function(wrap_pyfunction!(cameras::camera_configs, m)?)?;
     m.add_function(wrap_pyfunction!(core::time_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(train::train, m)?)?;

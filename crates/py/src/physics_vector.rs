@@ -14,10 +14,11 @@ use tabletop_grid::{Action, Affordances, Env, Grid, State, StateCode};
 use tabletop_robot::PhysicsEnv;
 
 use crate::cameras::{CameraRig, CameraSpec, scene_renderer};
-use crate::core::{MaskSpec, Masks, load_scene};
+use crate::core::{MaskSpec, Masks};
 use crate::errors::{reset_needed, to_py};
 use crate::exclusive::Exclusive;
 use crate::options::{self, Observation, Table};
+use crate::scenes::load_scene;
 use crate::step_info::step_cost;
 use crate::vector::mask_rows;
 

@@ -11,8 +11,8 @@ use tabletop_learn::{EpisodeRecord, Exploration, Mode, Observer, OracleNoise, Sa
 use tabletop_runs::config::{LearnOptions, MethodOptions, RunConfig};
 use tabletop_runs::train::TrainingRun;
 
-use crate::core::load_scene;
 use crate::errors::to_py;
+use crate::scenes::load_scene;
 
 /// Lets Ctrl-C reach Python between episodes: the run then saves and stops.
 struct Signals<'a> {

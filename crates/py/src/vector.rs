@@ -10,10 +10,11 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use tabletop_grid::{Action, Affordances, Env, Grid, GridEnv, StateCode};
 
-use crate::core::{MaskSpec, Masks, load_scene};
+use crate::core::{MaskSpec, Masks};
 use crate::errors::{reset_needed, to_py};
 use crate::exclusive::Exclusive;
 use crate::options::{self, Table};
+use crate::scenes::load_scene;
 use crate::step_info::step_cost;
 
 struct Slot {

@@ -13,6 +13,26 @@
 //!   `grid/q` and `grid/afforded` (one series per action), `grid/outcome`;
 //! - per training episode (timeline `episode`): `training/return`,
 //!   `training/moving_average`, `training/failures`, `training/epsilon`.
+//!
+//! ```
+//! use tabletop_physics::{ArmModel, PhysicsConfig, World};
+//! use tabletop_record::Recorder;
+//!
+//! // A recording of a world at rest, for rerun's viewer (`rerun rest.rrd`).
+//! let path = std::env::temp_dir().join("tabletop-doc-rest.rrd");
+//! let model = ArmModel::builtin();
+//! let mut world = World::new(&PhysicsConfig::default(), 3, 1, &model, 1, 0)?;
+//! let recorder = Recorder::save(&path, 30.0)?;
+//! recorder.log_scene(&world, &model)?;
+//! for _ in 0..240 {
+//!     world.step()?;
+//!     recorder.frame(&world, false)?;
+//! }
+//! recorder.finish()?;
+//! assert!(std::fs::metadata(&path)?.len() > 0);
+//! # std::fs::remove_file(&path)?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 mod cameras;
 mod file;

@@ -1,5 +1,13 @@
 //! Reports: learning-curve plots (headless PNG with an embedded font) and the paper's
 //! reproduction — its experiment grid, tables and Figure-2-style plots.
+//!
+//! ```
+//! use tabletop_report::Table;
+//!
+//! let mut table = Table::new(["size", "optimum"]);
+//! table.row(["3x1", "15"]);
+//! assert_eq!(table.render(), "| size | optimum |\n| --- | --- |\n| 3x1 | 15 |\n");
+//! ```
 
 pub mod docs;
 mod markdown;

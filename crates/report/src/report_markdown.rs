@@ -369,65 +369,86 @@ impl PaperReport {
             loop_value = -0.01 / (1.0 - c.sarsa.gamma),
             break_even = break_even_steps(c.sarsa.gamma),
         );
+        md += "- **classic SARSA** explores at random among every action: a route risked at \
+               random fails long before it is worth more than the loop, so it settles into the \
+               idle loop unless the table is small enough to stumble on the goal.\n";
+        md += "- **affordances (explore)**: the random draws keep to the oracle's afforded set, \
+               but the greedy branch still takes untried actions (value 0) over tried safe ones \
+               (negative values), unsafe ones included.\n";
+        md += "- **affordances (shield)**: every choice keeps to the afforded set, which cuts \
+               failures; but with fixed noise a wrongly forbidden action stays forbidden for the \
+               whole run, and where it lies on the way to the goal it cuts the route.\n";
+        md += "- **the best method** (guided + sweeping 50 + vote, adaptive): frontier \
+               exploration reaches the goal, a search guided by a learned estimate of the steps \
+               to the goal then shortens the route where a shorter one looks likely (off every \
+               known route it draws among the actions that have failed least), planning on the \
+               model makes the route's values exact, the neighbours' vote outvotes the oracle's \
+               independent wrong labels (each label is the majority over the state and the \
+               states one dirty cell away), and the adaptive shield lets experience overrule a \
+               wrong label that is left.\n\n";
+        let n = c.seeds;
+        let mut table = Table::new([
+            "size",
+            "method",
+            "seeds solved",
+            "training failures",
+            "first success (median episode)",
+            "in a few words",
+        ]);
+        let paper =
+            |mode: Mode| move |m: &Method| oracle(m) && m.mode == mode && m.techniques.is_paper();
+        let (explore, shield) = (paper(Mode::Explore), paper(Mode::Shield));
+        let classic = |m: &Method| m.affordances == AffordanceSpec::None;
+        let best = |m: &Method| oracle(m) && !m.techniques.is_paper() && m.techniques.settle == 0.0;
+        // Per method: its name, which of the config's methods it is, and in a few words why it
+        // falls short and why it solves.
+        type Row<'a> = (&'a str, &'a dyn Fn(&Method) -> bool, [&'a str; 2]);
+        let rows: [Row; 4] = [
+            (
+                "classic",
+                &classic,
+                ["settles into the idle loop", "stumbles on the goal"],
+            ),
+            (
+                "affordances (explore)",
+                &explore,
+                [
+                    "the greedy branch takes unsafe untried actions",
+                    "the afforded draws find the goal",
+                ],
+            ),
+            (
+                "affordances (shield)",
+                &shield,
+                ["a wrongly forbidden action cuts the route", "no route cut"],
+            ),
+            (
+                "best",
+                &best,
+                [
+                    "the goal not found on every seed",
+                    "finds and shortens the route",
+                ],
+            ),
+        ];
         for size in &self.sizes {
-            let mut lines = Vec::new();
-            let n = c.seeds;
-            if let Some(classic) = find(size, &|m| m.affordances == AffordanceSpec::None) {
-                lines.push(if classic.seeds_solved == 0 {
-                    format!(
-                        "classic SARSA fails {:.0} of {} training episodes and settles into the \
-                         idle loop (greedy return {}): a route risked at random fails long before \
-                         it is worth more than the loop",
-                        classic.training_failures.mean, c.episodes, classic.evaluation
-                    )
-                } else {
-                    format!(
-                        "classic SARSA solves {} of {n} seeds, failing {:.0} training episodes \
-                         of {}",
-                        classic.seeds_solved, classic.training_failures.mean, c.episodes
-                    )
-                });
-            }
-            let paper = |mode: Mode| {
-                move |m: &Method| oracle(m) && m.mode == mode && m.techniques.is_paper()
-            };
-            if let Some(explore) = find(size, &paper(Mode::Explore)) {
-                lines.push(format!(
-                    "affordances (explore) solve {} of {n} seeds with {:.0} failures: the \
-                     random draws keep to the afforded set, but the greedy branch still takes \
-                     untried actions (value 0) over tried safe ones (negative values), unsafe \
-                     ones included",
-                    explore.seeds_solved, explore.training_failures.mean
-                ));
-            }
-            if let Some(shield) = find(size, &paper(Mode::Shield)) {
-                lines.push(format!(
-                    "the shield cuts failures to {:.0} but solves {} of {n} seeds: with fixed \
-                     noise a wrongly forbidden action stays forbidden for the whole run, and \
-                     where it lies on the way to the goal it cuts the route",
-                    shield.training_failures.mean, shield.seeds_solved
-                ));
-            }
-            let best = |m: &Method| oracle(m) && !m.techniques.is_paper();
-            if let Some(best) = find(size, &best) {
-                let first = best
+            for (name, pick, [short, solved]) in &rows {
+                let Some(r) = find(size, *pick) else { continue };
+                let first = r
                     .median_first_final_episode
-                    .map_or("never".to_string(), |e| format!("by episode {e} (median)"));
-                lines.push(format!(
-                    "{} solves {} of {n} seeds with {:.0} failures: frontier exploration reaches \
-                     the goal {first}, a search guided by a learned estimate of the steps to the \
-                     goal then shortens the route where a shorter one looks likely (instead of \
-                     every untried action drawing the agent off its route; off every known route \
-                     it draws among the actions that have failed least), planning on the model \
-                     makes the route's values exact, the neighbours' vote outvotes the oracle's \
-                     independent wrong labels (each label is the majority over the state and the \
-                     states one dirty cell away), and the adaptive shield lets experience \
-                     overrule a wrong label that is left",
-                    best.method, best.seeds_solved, best.training_failures.mean
-                ));
+                    .map_or("never".to_string(), |e| e.to_string());
+                let words = if r.seeds_solved == n { solved } else { short };
+                table.row([
+                    size.size.clone(),
+                    name.to_string(),
+                    format!("{} of {n}", r.seeds_solved),
+                    format!("{:.0}", r.training_failures.mean),
+                    first,
+                    words.to_string(),
+                ]);
             }
-            md += &format!("- **{}**: {}.\n", size.size, lines.join("; "));
         }
+        md += &table.render();
         md
     }
 }

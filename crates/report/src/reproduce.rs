@@ -211,7 +211,7 @@ pub struct TableIIIRow {
     pub states: u64,
     pub pairs: u64,
     /// The shortest route from the fixed start, in steps (breadth-first over the rules); none
-    /// where the search passed [`OPTIMUM_BUDGET`] states.
+    /// where the search passed `OPTIMUM_BUDGET` states.
     pub optimum: Option<u32>,
 }
 
@@ -236,7 +236,7 @@ pub struct MethodReport {
     pub training_finals: MeanStd,
     /// Exploratory draws that affordances restricted, per run.
     pub restricted_explorations: MeanStd,
-    /// Seeds whose greedy policy returns at least [`SOLVED_RETURN`] on average.
+    /// Seeds whose greedy policy returns at least `SOLVED_RETURN` on average.
     pub seeds_solved: u32,
     /// Seeds that reached the final state at least once in training, and the median first
     /// episode that did among them.

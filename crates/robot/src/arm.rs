@@ -6,7 +6,7 @@ use std::sync::Arc;
 use tabletop_physics::{ArmModel, PhysicsConfig, Pose, Real, Rotation, Vector, World};
 
 use crate::kinematics::{IkError, JacobianSolver, Kinematics, KinematicsError, ToolTarget};
-use crate::motion::LineCache;
+use crate::line_cache::LineCache;
 
 /// Kinematics in world coordinates, joints ordered as the physics drives them.
 #[derive(Clone, Debug)]

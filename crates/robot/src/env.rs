@@ -9,9 +9,10 @@ use tabletop_grid::{
 use tabletop_physics::{Breakage, Draw, StepHook, World};
 
 use crate::arm::ArmKinematics;
-use crate::build::{BuildError, WorldBuilder};
+use crate::build::WorldBuilder;
 use crate::discretize::{Verdict, discretize};
 use crate::primitives::{PrimitiveReport, execute};
+use crate::reach::BuildError;
 
 /// Makes the step hook each new world gets (one per episode).
 pub type HookFactory = Box<dyn FnMut() -> StepHook + Send>;
@@ -31,7 +32,7 @@ pub struct PhysicsEnv {
     /// What broke the cup on the last step, if it broke.
     breakage: Option<Breakage>,
     /// The straight moves worked out in earlier episodes' worlds.
-    lines: std::sync::Arc<crate::motion::LineCache>,
+    lines: std::sync::Arc<crate::line_cache::LineCache>,
 }
 
 impl PhysicsEnv {

@@ -31,13 +31,15 @@ mod config;
 mod discretize;
 mod env;
 mod kinematics;
+mod line_cache;
 mod motion;
 mod primitives;
+mod reach;
 mod ready;
 
 pub use agreement::{Agreement, Knob, Observed, Tally, Trial, sweep, trial, trial_with, trials};
 pub use arm::ArmKinematics;
-pub use build::{BuildError, WorldBuilder, above_cell, check_reach};
+pub use build::WorldBuilder;
 pub use config::RobotConfig;
 pub use discretize::{DiscretizeError, Snapshot, Verdict, discretize, grid_object, physics_object};
 pub use env::{HookFactory, PhysicsEnv, observed_effect};
@@ -45,5 +47,7 @@ pub use kinematics::{
     IkError, IkSolver, JacobianSolver, JointLimits, Kinematics, KinematicsError, ToolPose,
     ToolTarget,
 };
-pub use motion::{LineCache, MotionError, MoveEnd, Mover};
+pub use line_cache::LineCache;
+pub use motion::{MotionError, MoveEnd, Mover};
 pub use primitives::{PrimitiveReport, execute};
+pub use reach::{BuildError, above_cell, check_reach};

@@ -1,8 +1,7 @@
 //! Motion: joint-space trajectories with speed and acceleration limits, and straight tool
 //! moves through inverse kinematics, tracked by the joint motors at a control rate.
 
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex, PoisonError};
+use std::sync::Arc;
 
 use tabletop_physics::{PhysicsError, Real, Vector, World};
 use thiserror::Error;
@@ -10,6 +9,7 @@ use thiserror::Error;
 use crate::arm::ArmKinematics;
 use crate::config::RobotConfig;
 use crate::kinematics::IkError;
+use crate::line_cache::{Knots, LineCache};
 
 /// Why a motion could not be carried out.
 #[derive(Clone, Debug, PartialEq, Error)]
@@ -38,66 +38,6 @@ pub enum MoveEnd {
     Blocked,
     /// The cup broke; the arm stopped.
     Broken,
-}
-
-/// Joints at times from the start of a move (seconds), followed linearly between them.
-type Knots = Vec<(f64, Vec<f64>)>;
-
-/// Straight tool moves worked out before, by where they start (the commanded joints, bit for
-/// bit), where they go and how fast: the primitives repeat the same moves between the same cells,
-/// and each costs an inverse-kinematics solve every 5 mm. A hit is the very knots the solves
-/// would give, so that results do not change; the cache is emptied when it holds
-/// [`LineCache::CAPACITY`] moves.
-#[derive(Debug, Default)]
-pub struct LineCache {
-    lines: Mutex<HashMap<Vec<u64>, Arc<Knots>>>,
-    hits: std::sync::atomic::AtomicU64,
-}
-
-impl LineCache {
-    /// Moves kept at most: a few megabytes.
-    pub const CAPACITY: usize = 4096;
-
-    fn key(command: &[f64], position: Vector, speed: Real, yaw: f64) -> Vec<u64> {
-        let mut key: Vec<u64> = command.iter().map(|q| q.to_bits()).collect();
-        key.extend([position.x, position.y, position.z, speed].map(|v| v.to_bits() as u64));
-        key.push(yaw.to_bits());
-        key
-    }
-
-    /// Moves kept.
-    pub fn len(&self) -> usize {
-        self.lines
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .len()
-    }
-
-    /// Moves served from the cache so far.
-    pub fn hits(&self) -> u64 {
-        self.hits.load(std::sync::atomic::Ordering::Relaxed)
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    fn get(&self, key: &[u64]) -> Option<Arc<Knots>> {
-        let lines = self.lines.lock().unwrap_or_else(PoisonError::into_inner);
-        let hit = lines.get(key).cloned();
-        if hit.is_some() {
-            self.hits.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        }
-        hit
-    }
-
-    fn insert(&self, key: Vec<u64>, knots: Arc<Knots>) {
-        let mut lines = self.lines.lock().unwrap_or_else(PoisonError::into_inner);
-        if lines.len() >= Self::CAPACITY {
-            lines.clear();
-        }
-        lines.insert(key, knots);
-    }
 }
 
 /// Drives the arm of a world for one primitive, within the primitive's time limit.

@@ -9,9 +9,9 @@ use tabletop_grid::{Action, Grid};
 use tabletop_physics::{Object, Real, Vector, World};
 
 use crate::arm::ArmKinematics;
-use crate::build::above_cell;
 use crate::config::RobotConfig;
 use crate::motion::{MotionError, MoveEnd, Mover};
+use crate::reach::above_cell;
 
 /// How a primitive went.
 #[derive(Clone, Copy, Debug, PartialEq)]

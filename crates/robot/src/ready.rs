@@ -14,8 +14,8 @@ use tabletop_grid::Grid;
 use tabletop_physics::{ArmModel, PhysicsConfig, Vector, World};
 
 use crate::arm::ArmKinematics;
-use crate::build::{BuildError, check_reach_from};
 use crate::config::RobotConfig;
+use crate::reach::{BuildError, check_reach_from};
 
 /// Seeds tried after the zero pose.
 const SEEDS: usize = 256;
@@ -98,7 +98,7 @@ fn reach_clearance(
         for height in [robot.hover_height, 0.0] {
             seed = arm
                 .solve(
-                    crate::build::above_cell(world, cell, height),
+                    crate::reach::above_cell(world, cell, height),
                     robot.tool_yaw,
                     &seed,
                 )

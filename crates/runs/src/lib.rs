@@ -2,6 +2,19 @@
 //! twice: scene files and the shipped scenes, the backend an environment runs on, affordance
 //! sources by name, training runs in their folders (create, checkpoint, resume, finish), and
 //! atomic writes.
+//!
+//! ```
+//! use tabletop_grid::{Action, Env};
+//! use tabletop_runs::{AnyEnv, scene_file};
+//!
+//! // A shipped scene by its size, on the backend named as the command line names it.
+//! let scene = scene_file::paper_scene("3x1")?;
+//! let mut env = AnyEnv::new("grid", &scene, 100)?;
+//! env.reset(0);
+//! let step = env.step(Action::GoRight);
+//! assert!(!step.terminated);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod backend;
 pub mod camera_source;

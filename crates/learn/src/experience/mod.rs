@@ -8,13 +8,13 @@ use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use tabletop_grid::{Action, ActionMask, Affordances, Env, Grid, StateCode};
 
+use crate::episode::{EpisodeRecord, Observer, Outcome};
 use crate::frontier::{Frontier, Target, pick};
 use crate::heuristic::StepsEstimate;
 use crate::model::{Model, StateIndex};
 use crate::planning::Sweeper;
 use crate::policy::{Choice, EpsilonGreedy, Mode};
 use crate::qtable::QTable;
-use crate::sarsa::{EpisodeRecord, Observer, Outcome};
 use crate::traces::Traces;
 use crate::vote::VoteCache;
 
@@ -74,7 +74,7 @@ pub struct Techniques {
     pub planning: u32,
     pub exploration: Exploration,
     /// The shield takes each action's label by majority over the state and the states one
-    /// dirty cell away ([`crate::vote`]): the source's independent wrong labels are outvoted.
+    /// dirty cell away (the `vote` module): the source's independent wrong labels are outvoted.
     pub vote: bool,
     /// Settling, τ in episodes (0: off): once the goal is known, an episode explores (the
     /// search for shorter routes, ε-greedy choices) with probability `exp(−k/τ)`, `k` the

@@ -1,0 +1,329 @@
+//! The generators: each writes one kind of table from the JSON a command wrote.
+
+use std::path::Path;
+
+use serde_json::Value;
+
+use crate::markdown::Table;
+
+fn field<'a>(v: &'a Value, key: &str) -> Result<&'a Value, String> {
+    v.get(key).ok_or_else(|| format!("no field `{key}`"))
+}
+
+fn number(v: &Value, key: &str) -> Result<f64, String> {
+    field(v, key)?
+        .as_f64()
+        .ok_or_else(|| format!("`{key}` is not a number"))
+}
+
+fn sizes(report: &Value) -> Result<&Vec<Value>, String> {
+    field(report, "sizes")?
+        .as_array()
+        .ok_or_else(|| "`sizes` is not a list".into())
+}
+
+fn size_name(size: &Value) -> Result<&str, String> {
+    field(size, "size")?
+        .as_str()
+        .ok_or_else(|| "a size's `size` is not text".into())
+}
+
+/// The method of `size` named `name`, if the run had it.
+fn method<'a>(size: &'a Value, name: &str) -> Result<Option<&'a Value>, String> {
+    Ok(field(size, "methods")?
+        .as_array()
+        .ok_or("`methods` is not a list")?
+        .iter()
+        .find(|m| m.get("method").and_then(Value::as_str) == Some(name)))
+}
+
+/// `mean ± std` of a summary (`{mean, std, n}`), to 2 decimals.
+fn mean_std(summary: &Value) -> Result<String, String> {
+    Ok(format!(
+        "{:.2} ± {:.2}",
+        number(summary, "mean")?,
+        number(summary, "std")?
+    ))
+}
+
+/// The best method's name on a source (`oracle`, `mlp`), settled after `settle` episodes.
+fn best(source: &str, settle: Option<f64>) -> String {
+    match settle {
+        Some(tau) => format!("guided + sweeping 50 + vote + settle {tau} ({source}, adaptive)"),
+        None => format!("guided + sweeping 50 + vote ({source}, adaptive)"),
+    }
+}
+
+pub(super) fn reproduce_evaluation(report: &Value) -> Result<String, String> {
+    let mut table = Table::new([
+        "Dimensions",
+        "classic",
+        "affordances (explore)",
+        "affordances (shield)",
+        "best (oracle)",
+        "best (mlp)",
+        "paper: classic",
+        "paper: affordances",
+    ]);
+    for size in sizes(report)? {
+        let mut row = vec![size_name(size)?.to_string()];
+        for name in [
+            "classic".to_string(),
+            "affordances (explore)".into(),
+            "affordances (shield)".into(),
+            best("oracle", None),
+            best("mlp", None),
+        ] {
+            row.push(match method(size, &name)? {
+                Some(m) => mean_std(field(m, "evaluation")?)?,
+                None => "—".into(),
+            });
+        }
+        let paper = field(size, "paper_evaluation")?;
+        for k in 0..2 {
+            row.push(match paper.get(k).and_then(Value::as_array) {
+                Some(p) => format!(
+                    "{:.2} ± {:.2}",
+                    p[0].as_f64().unwrap_or(f64::NAN),
+                    p[1].as_f64().unwrap_or(f64::NAN)
+                ),
+                None => "—".into(),
+            });
+        }
+        table.row(row);
+    }
+    Ok(table.render())
+}
+
+/// `x` without decimals when it is whole, else to one.
+fn whole_or_tenth(x: f64) -> String {
+    match (x - x.round()).abs() < 0.05 {
+        true => format!("{x:.0}"),
+        false => format!("{x:.1}"),
+    }
+}
+
+/// The greedy return of a route of `steps` steps: −0.01 a step, +1 at the last.
+fn route_return(steps: f64) -> f64 {
+    1.0 - 0.01 * (steps - 1.0)
+}
+
+pub(super) fn reproduce_settling(report: &Value) -> Result<String, String> {
+    let tau = number(field(report, "config")?, "settle")
+        .map_err(|_| "the run was made without --settle".to_string())?;
+    let optima: Vec<(String, Option<f64>)> = field(report, "table_iii")?
+        .as_array()
+        .ok_or("`table_iii` is not a list")?
+        .iter()
+        .map(|r| {
+            let size = r.get("size").and_then(Value::as_str).unwrap_or("");
+            (size.to_string(), r.get("optimum").and_then(Value::as_f64))
+        })
+        .collect();
+    let mut table = Table::new([
+        "size".to_string(),
+        "optimum".into(),
+        "best".into(),
+        format!("best + settle {tau}"),
+        "greedy return with settling".into(),
+        "seeds solved".into(),
+    ]);
+    for size in sizes(report)? {
+        let name = size_name(size)?;
+        let optimum = optima
+            .iter()
+            .find(|(s, _)| s == name)
+            .and_then(|(_, o)| *o)
+            .map_or("—".into(), |steps| format!("{:.2}", route_return(steps)));
+        // Oracle | MLP, each cell.
+        let pair = |settle: Option<f64>, what: &dyn Fn(&Value) -> Result<String, String>| {
+            let cells = ["oracle", "mlp"]
+                .iter()
+                .map(|source| match method(size, &best(source, settle))? {
+                    Some(m) => what(m),
+                    None => Ok("—".to_string()),
+                })
+                .collect::<Result<Vec<_>, String>>()?;
+            Ok::<String, String>(cells.join(" \\| "))
+        };
+        let last_100 = |m: &Value| {
+            Ok(format!(
+                "{:.2}",
+                number(field(m, "last_100_return")?, "mean")?
+            ))
+        };
+        let greedy = |m: &Value| Ok(format!("{:.2}", number(field(m, "evaluation")?, "mean")?));
+        let solved = |m: &Value| Ok(format!("{}", number(m, "seeds_solved")?));
+        table.row([
+            name.to_string(),
+            optimum,
+            pair(None, &last_100)?,
+            format!("**{}**", pair(Some(tau), &last_100)?),
+            pair(Some(tau), &greedy)?,
+            pair(Some(tau), &solved)?,
+        ]);
+    }
+    Ok(table.render())
+}
+
+pub(super) fn reproduce_models(report: &Value) -> Result<String, String> {
+    let mut table = Table::new([
+        "table",
+        "model",
+        "parameters",
+        "file",
+        "dataset rows",
+        "held-out accuracy",
+        "precision",
+        "recall",
+        "all states: accuracy",
+        "precision",
+        "recall",
+    ]);
+    let config = field(report, "config")?;
+    let learned = field(config, "learned")?
+        .as_array()
+        .ok_or("`config.learned` is not a list")?;
+    let percent = |v: &Value, k: usize| {
+        v.get(k)
+            .and_then(Value::as_f64)
+            .map_or("—".into(), |x| format!("{:.1}%", 100.0 * x))
+    };
+    for (i, size) in sizes(report)?.iter().enumerate() {
+        for kind in learned {
+            let name = field(kind, "kind")?.as_str().unwrap_or("");
+            let Some(model) = field(kind, "models")?.get(i).filter(|m| !m.is_null()) else {
+                continue;
+            };
+            let (held, all) = (field(model, "held_out")?, field(model, "all_states")?);
+            table.row([
+                size_name(size)?.to_string(),
+                name.to_string(),
+                crate::thousands(number(model, "parameters")? as u64),
+                format!("{:.0} kB", number(model, "file_bytes")? / 1e3),
+                crate::thousands(number(model, "dataset_rows")? as u64),
+                percent(held, 0),
+                percent(held, 1),
+                percent(held, 2),
+                percent(all, 0),
+                percent(all, 1),
+                percent(all, 2),
+            ]);
+        }
+    }
+    Ok(table.render())
+}
+
+/// Training failures per run and greedy return of the paper's methods on each source, for the
+/// sizes a learned model was trained on.
+pub(super) fn reproduce_failures(report: &Value) -> Result<String, String> {
+    let columns = [
+        ("classic", "classic"),
+        ("oracle (explore)", "affordances (explore)"),
+        ("oracle (shield)", "affordances (shield)"),
+        ("mlp (explore)", "mlp (explore)"),
+        ("mlp (shield)", "mlp (shield)"),
+        ("transformer (explore)", "transformer (explore)"),
+        ("transformer (shield)", "transformer (shield)"),
+    ];
+    let accuracy = number(field(report, "config")?, "accuracy")?;
+    let mut table = Table::new(
+        std::iter::once("table".to_string()).chain(
+            columns
+                .iter()
+                .map(|(c, _)| c.replace("oracle", &format!("oracle {:.0}%", 100.0 * accuracy))),
+        ),
+    );
+    for size in sizes(report)? {
+        if method(size, "mlp (explore)")?.is_none() {
+            continue;
+        }
+        let mut row = vec![size_name(size)?.to_string()];
+        for (_, name) in columns {
+            row.push(match method(size, name)? {
+                Some(m) => {
+                    let failures = number(field(m, "training_failures")?, "mean")?;
+                    let greedy = field(m, "evaluation")?;
+                    let (mean, std) = (number(greedy, "mean")?, number(greedy, "std")?);
+                    let greedy = match std < 0.005 {
+                        true => format!("{mean:.2}"),
+                        false => format!("{mean:.2} ± {std:.2}"),
+                    };
+                    format!("{}, {greedy}", whole_or_tenth(failures))
+                }
+                None => "—".into(),
+            });
+        }
+        table.row(row);
+    }
+    Ok(table.render())
+}
+
+/// One row per `tabletop check --json` output: the scene, agreement overall and per kind of
+/// action, and what the physics decided where it disagreed.
+pub(super) fn check_agreement(checks: &[Value]) -> Result<String, String> {
+    let mut table = Table::new([
+        "scene",
+        "trials",
+        "agreement",
+        "clean",
+        "pick up",
+        "put down",
+        "moves",
+        "what decided the disagreements",
+    ]);
+    for check in checks {
+        let scene = field(check, "scene")?
+            .as_str()
+            .ok_or("`scene` is not text")?;
+        let name = Path::new(scene)
+            .file_stem()
+            .map_or(scene.into(), |s| s.to_string_lossy().into_owned());
+        let agreement = field(check, "agreement")?;
+        let share = |counts: &[&Value]| -> Result<(f64, f64), String> {
+            let (mut agree, mut trials) = (0.0, 0.0);
+            for c in counts {
+                agree += number(c, "agree")?;
+                trials += number(c, "trials")?;
+            }
+            Ok((agree, trials))
+        };
+        let percent = |(agree, trials): (f64, f64)| match trials > 0.0 {
+            true if agree == trials => "100 %".to_string(),
+            true => format!("{:.2} %", 100.0 * agree / trials),
+            false => "—".into(),
+        };
+        let by_action = field(agreement, "by_action")?;
+        let kind = |names: &[&str]| -> Result<String, String> {
+            let counts: Vec<&Value> = names.iter().filter_map(|n| by_action.get(*n)).collect();
+            Ok(percent(share(&counts)?))
+        };
+        let total = share(&[field(agreement, "total")?])?;
+        let mut reasons: Vec<(String, f64)> = field(check, "by_reason")?
+            .as_object()
+            .ok_or("`by_reason` is not a table")?
+            .iter()
+            .map(|(r, n)| (r.clone(), n.as_f64().unwrap_or(0.0)))
+            .collect();
+        reasons.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        let reasons = match reasons.is_empty() {
+            true => "—".to_string(),
+            false => reasons
+                .iter()
+                .map(|(r, n)| format!("{r} {n}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+        };
+        table.row([
+            name,
+            crate::thousands(total.1 as u64),
+            percent(total),
+            kind(&["clean"])?,
+            kind(&["pick_up"])?,
+            kind(&["put_down"])?,
+            kind(&["go_left", "go_right", "go_up", "go_down"])?,
+            reasons,
+        ]);
+    }
+    Ok(table.render())
+}
