@@ -135,3 +135,40 @@ fn a_broken_example_fails() {
     assert!(err.starts_with("page.md:3: the example failed"), "{err}");
     assert!(err.contains("trian"), "{err}");
 }
+
+/// The relative links of a Markdown page: `](target)` whose target is not a URL or an anchor.
+fn relative_links(text: &str) -> Vec<String> {
+    text.match_indices("](")
+        .filter_map(|(i, _)| {
+            let rest = &text[i + 2..];
+            let target = &rest[..rest.find(')')?];
+            let target = target.split('#').next().unwrap_or("");
+            (!target.is_empty() && !target.contains("://")).then(|| target.to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn every_page_is_in_the_guide_and_every_link_leads_somewhere() {
+    let src = root().join("docs/src");
+    let summary = std::fs::read_to_string(src.join("SUMMARY.md")).unwrap();
+    let listed = relative_links(&summary);
+    for page in pages().iter().skip(1) {
+        let name = page.file_name().unwrap().to_str().unwrap();
+        assert!(
+            name == "SUMMARY.md" || listed.iter().any(|l| l == name),
+            "docs/src/{name} is not in SUMMARY.md"
+        );
+    }
+    for page in pages() {
+        let text = std::fs::read_to_string(&page).unwrap();
+        for link in relative_links(&text) {
+            let target = page.parent().unwrap().join(&link);
+            assert!(
+                target.exists(),
+                "{}: the link to {link} leads nowhere",
+                page.display()
+            );
+        }
+    }
+}

@@ -15,7 +15,8 @@ use std::path::Path;
 use serde_json::Value;
 
 use tables::{
-    check_agreement, reproduce_evaluation, reproduce_failures, reproduce_models, reproduce_settling,
+    check_agreement, reproduce_evaluation, reproduce_failures, reproduce_models,
+    reproduce_settling, train_summaries,
 };
 
 mod tables;
@@ -44,6 +45,10 @@ pub const GENERATORS: &[(&str, &str)] = &[
     (
         "check-agreement",
         "`tabletop check --json` of several scenes: agreement with the rules per action kind",
+    ),
+    (
+        "train-summaries",
+        "`tabletop train` runs' summary.json, per scene: greedy success and return, failures",
     ),
 ];
 
@@ -115,8 +120,10 @@ pub fn regenerate(text: &str, root: &Path) -> Result<(String, Vec<Stale>), Strin
 /// The table `generator` writes from its inputs (one, or for a table of several runs, one per
 /// row: the marker's files, comma-separated).
 pub fn generate(generator: &str, inputs: &[Value]) -> Result<String, String> {
-    if generator == "check-agreement" {
-        return check_agreement(inputs);
+    match generator {
+        "check-agreement" => return check_agreement(inputs),
+        "train-summaries" => return train_summaries(inputs),
+        _ => {}
     }
     let [input] = inputs else {
         return Err(format!("{generator} takes one input, not {}", inputs.len()));

@@ -327,3 +327,64 @@ pub(super) fn check_agreement(checks: &[Value]) -> Result<String, String> {
     }
     Ok(table.render())
 }
+
+/// One row per scene of `tabletop train` runs' summary.json, their seeds side by side: greedy
+/// success and return, training failures, the last 100 episodes' mean return.
+pub(super) fn train_summaries(runs: &[Value]) -> Result<String, String> {
+    let mut scenes: Vec<(String, Vec<&Value>)> = Vec::new();
+    for run in runs {
+        let scene = field(run, "scene")?.as_str().ok_or("`scene` is not text")?;
+        let name = Path::new(scene)
+            .file_stem()
+            .map_or(scene.into(), |s| s.to_string_lossy().into_owned());
+        match scenes.iter_mut().find(|(n, _)| *n == name) {
+            Some((_, runs)) => runs.push(run),
+            None => scenes.push((name, vec![run])),
+        }
+    }
+    let mut table = Table::new([
+        "scene",
+        "seeds",
+        "greedy success",
+        "greedy return",
+        "training failures",
+        "last-100 return",
+    ]);
+    for (name, runs) in scenes {
+        let each = |what: &dyn Fn(&Value) -> Result<String, String>| {
+            Ok::<String, String>(
+                runs.iter()
+                    .map(|r| what(r))
+                    .collect::<Result<Vec<_>, String>>()?
+                    .join(", "),
+            )
+        };
+        let evaluation = |r: &Value| field(r, "evaluation").cloned();
+        let training = |r: &Value| field(r, "training").cloned();
+        table.row([
+            name,
+            each(&|r| Ok(format!("{}", number(r, "seed")?)))?,
+            format!(
+                "{} %",
+                each(&|r| Ok(format!(
+                    "{:.0}",
+                    100.0 * number(&evaluation(r)?, "success_rate")?
+                )))?
+            ),
+            each(&|r| {
+                Ok(format!(
+                    "{:.2}",
+                    number(field(&evaluation(r)?, "returns")?, "mean")?
+                ))
+            })?,
+            each(&|r| Ok(format!("{}", number(&training(r)?, "failures")?)))?,
+            each(&|r| {
+                Ok(format!(
+                    "{:.2}",
+                    number(&training(r)?, "mean_return_last_100")?
+                ))
+            })?,
+        ]);
+    }
+    Ok(table.render())
+}
