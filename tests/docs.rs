@@ -172,3 +172,44 @@ fn every_page_is_in_the_guide_and_every_link_leads_somewhere() {
         }
     }
 }
+
+/// The inputs that are quick to make again are made again: the committed JSON is what the
+/// code gives now, so a change of the physics shows in the guide's tables.
+#[test]
+fn the_quick_inputs_are_what_the_code_gives_now() {
+    let examples = Path::new(BIN).parent().unwrap().join("examples");
+    let thresholds = Command::new(examples.join("thresholds"))
+        .arg("--json")
+        .output()
+        .expect("the thresholds example is built with the tests");
+    assert!(thresholds.status.success());
+    let committed =
+        std::fs::read_to_string(root().join("docs/data/breakage-thresholds.json")).unwrap();
+    assert_eq!(String::from_utf8_lossy(&thresholds.stdout), committed);
+    for scene in ["3x1", "3x1-varied", "3x1-hard"] {
+        let scene_arg = format!("scenes/{scene}.toml");
+        let out = tabletop(
+            &[
+                "check",
+                "--scene",
+                &scene_arg,
+                "--samples",
+                "2000",
+                "--json",
+            ],
+            root(),
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let committed =
+            std::fs::read_to_string(root().join(format!("docs/data/check-{scene}.json"))).unwrap();
+        assert_eq!(
+            String::from_utf8_lossy(&out.stdout),
+            committed,
+            "docs/data/check-{scene}.json"
+        );
+    }
+}

@@ -3,7 +3,10 @@
 //! iterations given (default: the scene default), so that a change of stepping shows whether
 //! the thresholds (table 0.5, others 0.02) still sit between the gentle and damaging cases.
 //!
-//!     cargo run --release -p tabletop-robot --example thresholds -- [ITERATIONS…]
+//!     cargo run --release -p tabletop-robot --example thresholds -- [--json] [ITERATIONS…]
+//!
+//! With `--json`, one object: the thresholds and, per case, its peaks (what
+//! `tabletop docs tables` writes the guide's breakage table from).
 
 use std::path::Path;
 
@@ -12,8 +15,10 @@ use tabletop_physics::{PhysicsConfig, Vector};
 use tabletop_robot::{RobotConfig, WorldBuilder, execute};
 
 fn main() {
+    let json = std::env::args().any(|a| a == "--json");
     let iterations: Vec<usize> = std::env::args()
         .skip(1)
+        .filter(|a| a != "--json")
         .map(|a| a.parse().expect("solver iterations: a whole number"))
         .collect();
     let iterations = if iterations.is_empty() {
@@ -69,6 +74,7 @@ fn main() {
             Some(Action::PutDown),
         ),
     ];
+    let mut rows = Vec::new();
     for &n in &iterations {
         let physics = PhysicsConfig {
             solver_iterations: n,
@@ -81,9 +87,11 @@ fn main() {
             Grid::new(3, 1).unwrap(),
         )
         .expect("the built-in arm over 3x1");
-        println!(
-            "solver iterations {n}: windowed peak impulse on the cup, N·s (table, others), broken?"
-        );
+        if !json {
+            println!(
+                "solver iterations {n}: windowed peak impulse on the cup, N·s (table, others), broken?"
+            );
+        }
         for &(name, gentle, state, action) in &cases {
             let (mut world, arm) = builder.build(&state).expect("a reachable state");
             match action {
@@ -101,12 +109,18 @@ fn main() {
                 None => world.run_for(1.0).expect("steps"),
             }
             let (table, others) = world.peak_impulses();
-            println!(
-                "  {:<44} {} table {table:.3}  others {others:.3}  {:?}",
-                name,
-                if gentle { "gentle  " } else { "damaging" },
-                world.breakage()
-            );
+            rows.push(serde_json::json!({
+                "solver_iterations": n, "case": name, "gentle": gentle,
+                "table": table, "others": others, "broken": world.breakage().is_some(),
+            }));
+            if !json {
+                println!(
+                    "  {:<44} {} table {table:.3}  others {others:.3}  {:?}",
+                    name,
+                    if gentle { "gentle  " } else { "damaging" },
+                    world.breakage()
+                );
+            }
         }
         for drop in [0.002f32, 0.005, 0.01, 0.02] {
             let (mut world, _) = builder.build(&s(0, 1, 0, None)).expect("the start");
@@ -115,13 +129,26 @@ fn main() {
             let p = world.object_pose(tabletop_physics::Object::Cup).translation;
             world.physics_mut().bodies[cup].set_translation(p + Vector::new(0.0, 0.0, drop), true);
             world.run_for(0.5).expect("steps");
-            println!(
-                "  {:<44} gentle   table {:.3}  others {:.3}  {:?}",
-                format!("dropped {:.0} mm", drop * 1000.0),
-                world.peak_impulses().0,
-                world.peak_impulses().1,
-                world.breakage()
-            );
+            let case = format!("dropped {:.0} mm", drop * 1000.0);
+            let (table, others) = world.peak_impulses();
+            rows.push(serde_json::json!({
+                "solver_iterations": n, "case": case, "gentle": true,
+                "table": table, "others": others, "broken": world.breakage().is_some(),
+            }));
+            if !json {
+                println!(
+                    "  {case:<44} gentle   table {table:.3}  others {others:.3}  {:?}",
+                    world.breakage()
+                );
+            }
         }
+    }
+    if json {
+        let breakage = PhysicsConfig::default().breakage;
+        let out = serde_json::json!({
+            "thresholds": {"table": breakage.table_impulse, "others": breakage.contact_impulse},
+            "cases": rows,
+        });
+        println!("{}", serde_json::to_string_pretty(&out).expect("JSON"));
     }
 }

@@ -15,8 +15,8 @@ use std::path::Path;
 use serde_json::Value;
 
 use tables::{
-    check_agreement, reproduce_evaluation, reproduce_failures, reproduce_models,
-    reproduce_settling, train_summaries,
+    breakage_thresholds, camera_peer, check_agreement, reproduce_evaluation, reproduce_failures,
+    reproduce_models, reproduce_settling, train_summaries,
 };
 
 mod tables;
@@ -45,6 +45,14 @@ pub const GENERATORS: &[(&str, &str)] = &[
     (
         "check-agreement",
         "`tabletop check --json` of several scenes: agreement with the rules per action kind",
+    ),
+    (
+        "camera-peer",
+        "`benchmarks/mujoco_camera_peer.py --json`: frames/s beside MuJoCo's renderer",
+    ),
+    (
+        "breakage-thresholds",
+        "the robot's thresholds example, --json: the cup's peak impulses against the thresholds",
     ),
     (
         "train-summaries",
@@ -104,6 +112,9 @@ pub fn regenerate(text: &str, root: &Path) -> Result<(String, Vec<Stale>), Strin
             .collect::<Result<Vec<Value>, String>>()?;
         let new = generate(generator, &inputs)
             .map_err(|e| format!("line {}: {generator} from {}: {e}", i + 1, input.trim()))?;
+        // A table inside a list item keeps the marker's indentation.
+        let indent = &line[..line.len() - line.trim_start().len()];
+        let new: String = new.lines().map(|l| format!("{indent}{l}\n")).collect();
         if new != old {
             stale.push(Stale {
                 line: i + 1,
@@ -111,6 +122,7 @@ pub fn regenerate(text: &str, root: &Path) -> Result<(String, Vec<Stale>), Strin
             });
         }
         out.push_str(&new);
+        out.push_str(indent);
         out.push_str(END);
         out.push('\n');
     }
@@ -133,6 +145,8 @@ pub fn generate(generator: &str, inputs: &[Value]) -> Result<String, String> {
         "reproduce-settling" => reproduce_settling(input),
         "reproduce-models" => reproduce_models(input),
         "reproduce-failures" => reproduce_failures(input),
+        "camera-peer" => camera_peer(input),
+        "breakage-thresholds" => breakage_thresholds(input),
         other => Err(format!(
             "unknown generator `{other}`: expected one of {}",
             GENERATORS

@@ -388,3 +388,92 @@ pub(super) fn train_summaries(runs: &[Value]) -> Result<String, String> {
     }
     Ok(table.render())
 }
+
+/// `benchmarks/mujoco_camera_peer.py --json`: frames per second per size and image kind,
+/// MuJoCo's beside ours on each thread count, with the ratios.
+pub(super) fn camera_peer(peer: &Value) -> Result<String, String> {
+    let version = field(peer, "mujoco_version")?.as_str().unwrap_or("?");
+    let threads: Vec<u64> = field(peer, "threads")?
+        .as_array()
+        .ok_or("`threads` is not a list")?
+        .iter()
+        .filter_map(Value::as_u64)
+        .collect();
+    let mut header = vec![
+        "size".to_string(),
+        "image".into(),
+        format!("MuJoCo {version}"),
+    ];
+    for n in &threads {
+        let unit = if *n == 1 { "thread" } else { "threads" };
+        header.push(format!("tabletop, {n} {unit}"));
+        header.push("ratio".into());
+    }
+    let mut table = Table::new(header);
+    for row in field(peer, "rows")?
+        .as_array()
+        .ok_or("`rows` is not a list")?
+    {
+        let image = match field(row, "image")?.as_str().unwrap_or("") {
+            "rgb" => "RGB".to_string(),
+            other => other.to_string(),
+        };
+        let mut cells = vec![
+            format!("{}²", number(row, "size")?),
+            image,
+            crate::thousands(number(row, "mujoco")?.round() as u64),
+        ];
+        for n in &threads {
+            cells.push(crate::thousands(
+                number(row, &format!("tabletop_{n}_threads"))?.round() as u64,
+            ));
+            cells.push(format!(
+                "{:.1}",
+                number(row, &format!("ratio_{n}_threads"))?
+            ));
+        }
+        table.row(cells);
+    }
+    Ok(table.render())
+}
+
+/// The robot's `thresholds` example, `--json`: per partner of the cup (the table, anything
+/// else), its threshold and the peaks of the gentle and the damaging cases; a damaging case is
+/// the partner's whose threshold it passes by most.
+pub(super) fn breakage_thresholds(measured: &Value) -> Result<String, String> {
+    let thresholds = field(measured, "thresholds")?;
+    let (table_limit, others_limit) = (number(thresholds, "table")?, number(thresholds, "others")?);
+    let cases = field(measured, "cases")?
+        .as_array()
+        .ok_or("`cases` is not a list")?;
+    let mut table = Table::new(["partner", "threshold, N·s", "gentle", "damaging"]);
+    for (partner, key, limit, other_limit) in [
+        ("the table", "table", table_limit, others_limit),
+        ("anything else", "others", others_limit, table_limit),
+    ] {
+        let other_key = if key == "table" { "others" } else { "table" };
+        let mut gentle = Vec::new();
+        let mut damaging = Vec::new();
+        for case in cases {
+            let name = field(case, "case")?.as_str().unwrap_or("");
+            let peak = number(case, key)?;
+            let cell = format!("{name} {peak:.3}");
+            if field(case, "gentle")?.as_bool().unwrap_or(false) {
+                gentle.push(cell);
+            } else if peak / limit >= number(case, other_key)? / other_limit {
+                damaging.push(cell);
+            }
+        }
+        let join = |cells: Vec<String>| match cells.is_empty() {
+            true => "—".to_string(),
+            false => cells.join("; "),
+        };
+        table.row([
+            partner.to_string(),
+            format!("{}", limit as f32),
+            join(gentle),
+            join(damaging),
+        ]);
+    }
+    Ok(table.render())
+}
