@@ -1,5 +1,5 @@
-//! The shortest route to the final state from each paper table's fixed start, by breadth-first
-//! search over the rules, and the greedy return it is worth: the ceiling of the report's returns.
+//! The shortest route to the final state from each paper table's fixed start, by A* over the
+//! rules, and the greedy return it is worth: the ceiling of the report's returns.
 //!
 //! `cargo run --release -p tabletop-learn --example optima`
 
@@ -15,12 +15,15 @@ fn main() {
         (2, 2),
         (3, 2),
         (3, 3),
+        (4, 4),
     ] {
         let scene = Scene::paper(w, h).expect("a paper size");
+        let started = std::time::Instant::now();
         match shortest_route(&scene.grid, &scene.initial_state(0), 1 << 26) {
             Some(steps) => println!(
-                "{w}x{h}: {steps} steps, greedy return {:.2}",
-                route_return(steps)
+                "{w}x{h}: {steps} steps, greedy return {:.2} ({:.1} s)",
+                route_return(steps),
+                started.elapsed().as_secs_f64()
             ),
             None => println!("{w}x{h}: not found within 2^26 states"),
         }

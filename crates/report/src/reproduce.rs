@@ -210,13 +210,14 @@ pub struct TableIIIRow {
     pub size: String,
     pub states: u64,
     pub pairs: u64,
-    /// The shortest route from the fixed start, in steps (breadth-first over the rules); none
+    /// The shortest route from the fixed start, in steps (A* over the rules); none
     /// where the search passed `OPTIMUM_BUDGET` states.
     pub optimum: Option<u32>,
 }
 
-/// States the search for a table's optimum may visit.
-pub const OPTIMUM_BUDGET: usize = 1 << 22;
+/// States the search for a table's optimum may visit: 4x4's A* search keeps about 10 M
+/// (11 s, 480 MB at most), the paper sizes' and 3x3's a few thousand.
+pub const OPTIMUM_BUDGET: usize = 1 << 25;
 
 /// One method on one table size, over all seeds.
 #[derive(Clone, Debug, Serialize)]
