@@ -181,14 +181,7 @@ mod tests {
     use rand_pcg::Pcg64Mcg;
 
     fn robosuite() -> VariationConfig {
-        VariationConfig {
-            placement: 0.03,
-            yaw_degrees: 180.0,
-            mass: 0.02,
-            friction: 0.1,
-            fragility: 0.0,
-            arm_noise: 0.02,
-        }
+        VariationConfig::preset("robosuite").expect("a preset")
     }
 
     #[test]
