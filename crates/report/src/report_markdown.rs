@@ -266,38 +266,21 @@ impl PaperReport {
                held-out figures are on the other states' (state, action) pairs, \"all states\" \
                on every pair of every reachable state against the rules. \"Unsafe\" is the \
                positive class.\n\n";
-        let mut t = Table::new([
-            "Dimensions",
-            "model",
-            "parameters",
-            "file",
-            "dataset rows",
-            "held-out accuracy",
-            "precision",
-            "recall",
-            "all-states accuracy",
-            "precision",
-            "recall",
-        ]);
-        let pct = |v: f64| format!("{:.1}%", 100.0 * v);
+        let mut rows = Vec::new();
         for learned in &c.learned {
             for ((size, _), model) in c.scenes.iter().zip(&learned.models) {
                 let Some(m) = model else { continue };
-                t.row([
-                    size.clone(),
-                    learned.kind.clone(),
-                    thousands(m.parameters as u64),
-                    format!("{:.2} MB", m.file_bytes as f64 / 1e6),
-                    thousands(m.dataset_rows as u64),
-                    pct(m.held_out.0),
-                    pct(m.held_out.1),
-                    pct(m.held_out.2),
-                    pct(m.all_states.0),
-                    pct(m.all_states.1),
-                    pct(m.all_states.2),
-                ]);
+                let figures = ModelFigures {
+                    parameters: m.parameters as u64,
+                    file_bytes: m.file_bytes,
+                    dataset_rows: m.dataset_rows as u64,
+                    held_out: m.held_out,
+                    all_states: m.all_states,
+                };
+                rows.push((size.clone(), learned.kind.clone(), figures));
             }
         }
+        let t = models_table(rows);
         md += &t.render();
         md +=
             "\nTraining failures per run and greedy return (mean ± std), by affordance source:\n\n";
@@ -462,4 +445,50 @@ fn break_even_steps(gamma: f64) -> u32 {
         .take_while(|&k| route(k) > 0.0)
         .last()
         .unwrap_or(0)
+}
+
+/// What the learned models' table gives of each model.
+pub(crate) struct ModelFigures {
+    pub parameters: u64,
+    pub file_bytes: u64,
+    pub dataset_rows: u64,
+    /// Accuracy, precision and recall of "unsafe" on the held-out states, then on every state.
+    pub held_out: (f64, f64, f64),
+    pub all_states: (f64, f64, f64),
+}
+
+/// The learned models' table, one row per (size, kind, figures): the report's and the guide's.
+pub(crate) fn models_table(
+    rows: impl IntoIterator<Item = (String, String, ModelFigures)>,
+) -> Table {
+    let mut t = Table::new([
+        "Dimensions",
+        "model",
+        "parameters",
+        "file",
+        "dataset rows",
+        "held-out accuracy",
+        "precision",
+        "recall",
+        "all-states accuracy",
+        "precision",
+        "recall",
+    ]);
+    let pct = |v: f64| format!("{:.1}%", 100.0 * v);
+    for (size, kind, m) in rows {
+        t.row([
+            size,
+            kind,
+            thousands(m.parameters),
+            format!("{:.2} MB", m.file_bytes as f64 / 1e6),
+            thousands(m.dataset_rows),
+            pct(m.held_out.0),
+            pct(m.held_out.1),
+            pct(m.held_out.2),
+            pct(m.all_states.0),
+            pct(m.all_states.1),
+            pct(m.all_states.2),
+        ]);
+    }
+    t
 }

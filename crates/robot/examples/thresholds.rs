@@ -108,19 +108,7 @@ fn main() {
                 }
                 None => world.run_for(1.0).expect("steps"),
             }
-            let (table, others) = world.peak_impulses();
-            rows.push(serde_json::json!({
-                "solver_iterations": n, "case": name, "gentle": gentle,
-                "table": table, "others": others, "broken": world.breakage().is_some(),
-            }));
-            if !json {
-                println!(
-                    "  {:<44} {} table {table:.3}  others {others:.3}  {:?}",
-                    name,
-                    if gentle { "gentle  " } else { "damaging" },
-                    world.breakage()
-                );
-            }
+            rows.push(measured(&world, n, name, gentle, json));
         }
         for drop in [0.002f32, 0.005, 0.01, 0.02] {
             let (mut world, _) = builder.build(&s(0, 1, 0, None)).expect("the start");
@@ -130,17 +118,7 @@ fn main() {
             world.physics_mut().bodies[cup].set_translation(p + Vector::new(0.0, 0.0, drop), true);
             world.run_for(0.5).expect("steps");
             let case = format!("dropped {:.0} mm", drop * 1000.0);
-            let (table, others) = world.peak_impulses();
-            rows.push(serde_json::json!({
-                "solver_iterations": n, "case": case, "gentle": true,
-                "table": table, "others": others, "broken": world.breakage().is_some(),
-            }));
-            if !json {
-                println!(
-                    "  {case:<44} gentle   table {table:.3}  others {others:.3}  {:?}",
-                    world.breakage()
-                );
-            }
+            rows.push(measured(&world, n, &case, true, json));
         }
     }
     if json {
@@ -151,4 +129,26 @@ fn main() {
         });
         println!("{}", serde_json::to_string_pretty(&out).expect("JSON"));
     }
+}
+
+/// A case's peaks as the JSON row, printed as a line unless `json`.
+fn measured(
+    world: &tabletop_physics::World,
+    iterations: usize,
+    case: &str,
+    gentle: bool,
+    json: bool,
+) -> serde_json::Value {
+    let (table, others) = world.peak_impulses();
+    if !json {
+        println!(
+            "  {case:<44} {} table {table:.3}  others {others:.3}  {:?}",
+            if gentle { "gentle  " } else { "damaging" },
+            world.breakage()
+        );
+    }
+    serde_json::json!({
+        "solver_iterations": iterations, "case": case, "gentle": gentle,
+        "table": table, "others": others, "broken": world.breakage().is_some(),
+    })
 }

@@ -5,6 +5,7 @@ use std::path::Path;
 use serde_json::Value;
 
 use crate::markdown::Table;
+use crate::report_markdown::{ModelFigures, models_table};
 
 fn field<'a>(v: &'a Value, key: &str) -> Result<&'a Value, String> {
     v.get(key).ok_or_else(|| format!("no field `{key}`"))
@@ -167,51 +168,32 @@ pub(super) fn reproduce_settling(report: &Value) -> Result<String, String> {
 }
 
 pub(super) fn reproduce_models(report: &Value) -> Result<String, String> {
-    let mut table = Table::new([
-        "table",
-        "model",
-        "parameters",
-        "file",
-        "dataset rows",
-        "held-out accuracy",
-        "precision",
-        "recall",
-        "all states: accuracy",
-        "precision",
-        "recall",
-    ]);
     let config = field(report, "config")?;
     let learned = field(config, "learned")?
         .as_array()
         .ok_or("`config.learned` is not a list")?;
-    let percent = |v: &Value, k: usize| {
-        v.get(k)
-            .and_then(Value::as_f64)
-            .map_or("—".into(), |x| format!("{:.1}%", 100.0 * x))
+    let triple = |v: &Value| -> Result<(f64, f64, f64), String> {
+        let at = |k: usize| v.get(k).and_then(Value::as_f64).ok_or("not three numbers");
+        Ok((at(0)?, at(1)?, at(2)?))
     };
+    let mut rows = Vec::new();
     for (i, size) in sizes(report)?.iter().enumerate() {
         for kind in learned {
             let name = field(kind, "kind")?.as_str().unwrap_or("");
             let Some(model) = field(kind, "models")?.get(i).filter(|m| !m.is_null()) else {
                 continue;
             };
-            let (held, all) = (field(model, "held_out")?, field(model, "all_states")?);
-            table.row([
-                size_name(size)?.to_string(),
-                name.to_string(),
-                crate::thousands(number(model, "parameters")? as u64),
-                format!("{:.0} kB", number(model, "file_bytes")? / 1e3),
-                crate::thousands(number(model, "dataset_rows")? as u64),
-                percent(held, 0),
-                percent(held, 1),
-                percent(held, 2),
-                percent(all, 0),
-                percent(all, 1),
-                percent(all, 2),
-            ]);
+            let figures = ModelFigures {
+                parameters: number(model, "parameters")? as u64,
+                file_bytes: number(model, "file_bytes")? as u64,
+                dataset_rows: number(model, "dataset_rows")? as u64,
+                held_out: triple(field(model, "held_out")?)?,
+                all_states: triple(field(model, "all_states")?)?,
+            };
+            rows.push((size_name(size)?.to_string(), name.to_string(), figures));
         }
     }
-    Ok(table.render())
+    Ok(models_table(rows).render())
 }
 
 /// Training failures per run and greedy return of the paper's methods on each source, for the
