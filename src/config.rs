@@ -75,6 +75,20 @@ pub struct MethodArgs {
     /// the greedy policy (0: off; needs the guided exploration, as `--best` has).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub settle: f64,
+    /// With a learned model: a pair whose failure probability reaches P is unsafe, in place of
+    /// the model's own threshold, until the adaptive shield sees it safe (0: off; P in (0, 1))
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        allow_negative_numbers = true,
+        value_name = "P"
+    )]
+    pub caution: f64,
+    /// Remember a failure for the objects' placement it happened in (the arm's, cup's and
+    /// sponge's cells, what is held), whatever the dirt: the adaptive shield keeps the action
+    /// out in every such state but one that has seen it safe
+    #[arg(long)]
+    pub failures_by_objects: bool,
     /// The project's best method: `--exploration guided --planning 50 --vote --mode adaptive`.
     #[arg(long, conflicts_with_all = ["mode", "lambda", "planning", "exploration", "vote"])]
     pub best: bool,
@@ -92,6 +106,8 @@ impl MethodArgs {
             exploration: self.exploration,
             vote: self.vote,
             settle: self.settle,
+            caution: self.caution,
+            failures_by_objects: self.failures_by_objects,
             best: self.best,
         }
     }

@@ -83,6 +83,65 @@ fn a_trained_model_is_evaluated_and_drives_sarsa() {
     let text = ok(&["eval", "--policy", &q]);
     assert!(text.contains("mlp (shield)"), "{text}");
 
+    // Caution: the model's answers tabulated at the probability given, not at its threshold.
+    let cautious = |caution: f64| {
+        let mut options = tabletop_runs::MethodOptions {
+            affordances: affordances.clone(),
+            best: true,
+            caution,
+            ..Default::default()
+        }
+        .method()
+        .unwrap();
+        let grid = tabletop_grid::Grid::new(3, 1).unwrap();
+        tabletop_runs::config::load_affordances(&mut options, grid).unwrap();
+        match options.affordances {
+            tabletop_learn::AffordanceSpec::Model { table, .. } => table.unwrap(),
+            other => panic!("{other:?}"),
+        }
+    };
+    let mut at = tabletop_runs::model_file::read_model(Path::new(&model)).unwrap();
+    at.info.threshold = 0.05;
+    let expected = at.tabulate().unwrap();
+    let grid = tabletop_grid::Grid::new(3, 1).unwrap();
+    let (careful, trusting) = (cautious(0.05), cautious(0.0));
+    let mut flagged = [0usize; 2];
+    for state in grid.reachable_states().map(|s| grid.encode(&s)) {
+        use tabletop_grid::Affordances;
+        assert_eq!(careful.get(state), expected.clone().afforded(state));
+        flagged[0] += grid.actions().len() - careful.get(state).len();
+        flagged[1] += grid.actions().len() - trusting.get(state).len();
+    }
+    assert!(
+        flagged[0] >= flagged[1],
+        "a lower threshold flags no fewer pairs: {flagged:?}"
+    );
+    let run = path(dir.path(), "cautious");
+    let text = ok(&[
+        "train",
+        "--scene",
+        "scenes/3x1.toml",
+        "--affordances",
+        &affordances,
+        "--best",
+        "--caution",
+        "0.05",
+        "--failures-by-objects",
+        "--episodes",
+        "200",
+        "--out",
+        &run,
+    ]);
+    assert!(
+        text.contains("caution 0.05 + failures by objects"),
+        "{text}"
+    );
+    let config = std::fs::read_to_string(Path::new(&run).join("config.toml")).unwrap();
+    assert!(
+        config.contains("caution = 0.05") && config.contains("failures_by_objects = true"),
+        "{config}"
+    );
+
     // A transformer, small enough for a test.
     let small = path(dir.path(), "t.safetensors");
     let text = ok(&[

@@ -230,6 +230,42 @@ fn bad_input_gets_one_clear_error_and_writes_nothing() {
             "it needs exploration = guided",
         ),
         (
+            vec![
+                "--scene",
+                "scenes/3x1.toml",
+                "--best",
+                "--affordances",
+                "oracle",
+                "--caution",
+                "1.5",
+            ],
+            "caution = 1.5 is out of range: expected a failure probability in (0, 1) (0: off)",
+        ),
+        (
+            vec![
+                "--scene",
+                "scenes/3x1.toml",
+                "--best",
+                "--affordances",
+                "oracle",
+                "--caution",
+                "0.05",
+            ],
+            "caution sets how sure a learned model must be: it needs affordances = model:FILE",
+        ),
+        (
+            vec![
+                "--scene",
+                "scenes/3x1.toml",
+                "--affordances",
+                "oracle",
+                "--mode",
+                "shield",
+                "--failures-by-objects",
+            ],
+            "failures_by_objects is what the adaptive shield remembers of a failure: it needs mode = adaptive",
+        ),
+        (
             vec!["--scene", "scenes/3x1.toml", "--exploration", "curious"],
             "expected epsilon-greedy, frontier or guided",
         ),

@@ -152,6 +152,8 @@ fn a_train_killed_at_any_moment_resumes_to_the_uninterrupted_result() {
             // as the uninterrupted run does.
             "--settle",
             "20",
+            // Failures kept by the objects' placement are rebuilt from the experience file.
+            "--failures-by-objects",
             "--episodes",
             "400",
             "--checkpoint-every",

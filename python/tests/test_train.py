@@ -36,6 +36,17 @@ def test_settling_is_the_command_lines(tmp_path, cli):
         tabletop.train("3x1", out=tmp_path / "bad", settle=10.0)
 
 
+def test_failures_by_objects_is_the_command_lines(tmp_path, cli):
+    args = dict(affordances="oracle", best=True, failures_by_objects=True, seed=3, episodes=200)
+    result = tabletop.train("3x1", out=tmp_path / "objects", **args)
+    cli("train", "--scene", "scenes/3x1.toml", "--affordances", "oracle", "--best",
+        "--failures-by-objects", "--seed", "3", "--episodes", "200", "--out", str(tmp_path / "cli"))
+    assert (tmp_path / "cli" / "episodes.csv").read_text() == (result.path / "episodes.csv").read_text()
+    assert "failures_by_objects = true" in (result.path / "config.toml").read_text()
+    with pytest.raises(ValueError, match="needs affordances = model:FILE"):
+        tabletop.train("3x1", out=tmp_path / "bad", affordances="oracle", best=True, caution=0.05)
+
+
 def test_a_finished_run_is_not_replaced_without_force(tmp_path):
     tabletop.train("3x1", out=tmp_path / "r", episodes=5)
     with pytest.raises(ValueError, match="already holds a run"):

@@ -91,6 +91,13 @@ impl Method {
                 "mode = adaptive corrects an affordance source, but affordances = none: give an oracle or a model".into(),
             );
         }
+        let learned = matches!(self.affordances, AffordanceSpec::Model { .. });
+        if self.techniques.caution > 0.0 && !learned {
+            return Err(
+                "caution sets how sure a learned model must be: it needs affordances = model:FILE"
+                    .into(),
+            );
+        }
         Ok(())
     }
 }

@@ -59,6 +59,10 @@ pub struct Model {
     /// Per action: the states where it was tried, and those where it failed.
     tried_by_action: [u32; 7],
     failed_by_action: [u32; 7],
+    /// With failures kept by the objects' placement: the dirt's bits in a code (a code shifted
+    /// by them is the placement), and per placement the actions that failed there.
+    objects_shift: u32,
+    failed_by_objects: FxHashMap<u64, ActionMask>,
 }
 
 impl Model {
@@ -123,6 +127,38 @@ impl Model {
         index
     }
 
+    /// Keeps the failures by the objects' placement from now on, codes having `dirt_bits` bits
+    /// of dirt: the failures known so far are placed at once.
+    pub fn keep_failures_by_objects(&mut self, dirt_bits: u32) {
+        if self.objects_shift == dirt_bits {
+            return;
+        }
+        self.objects_shift = dirt_bits;
+        self.failed_by_objects.clear();
+        for k in &self.states {
+            if !k.failed.is_empty() {
+                let placed = self
+                    .failed_by_objects
+                    .entry(k.code.0 >> dirt_bits)
+                    .or_default();
+                *placed = ActionMask::from_bits(placed.bits() | k.failed.bits());
+            }
+        }
+    }
+
+    /// The actions that failed in a state of `code`'s objects' placement, whatever its dirt;
+    /// none unless failures are kept by placement.
+    pub fn failed_by_objects(&self, code: StateCode) -> ActionMask {
+        match self.objects_shift {
+            0 => ActionMask::EMPTY,
+            shift => self
+                .failed_by_objects
+                .get(&(code.0 >> shift))
+                .copied()
+                .unwrap_or_default(),
+        }
+    }
+
     /// Records that `action` in `state` gave `step`; returns whether the pair was new. A step
     /// that the backend cut short for its own reasons says nothing about the rules and is not
     /// recorded.
@@ -154,6 +190,10 @@ impl Model {
         }
         if step.info.status == Status::Failed {
             known.failed.insert(action);
+            if self.objects_shift > 0 {
+                let placed = self.failed_by_objects.entry(state.0 >> self.objects_shift);
+                placed.or_default().insert(action);
+            }
         }
         self.goal_found |= step.info.status == Status::Final;
         if !step.terminated {

@@ -163,6 +163,7 @@ pub fn affordance_spec(source: &str, accuracy: f64, noise: OracleNoise) -> Resul
 /// Loads a model source's file and works out its afforded sets for every state of `grid`;
 /// other sources need nothing.
 pub fn load_affordances(method: &mut Method, grid: Grid) -> Result<()> {
+    let caution = method.techniques.caution;
     if let AffordanceSpec::Model {
         path,
         kind,
@@ -175,7 +176,11 @@ pub fn load_affordances(method: &mut Method, grid: Grid) -> Result<()> {
             *kind = "cnn".into();
             return Ok(());
         }
-        let model = crate::model_file::read_model(Path::new(path.as_str()))?;
+        let mut model = crate::model_file::read_model(Path::new(path.as_str()))?;
+        if caution > 0.0 {
+            // Cautious: an answer of this much failure is not taken on trust.
+            model.info.threshold = caution as f32;
+        }
         if *online && model.kind() != tabletop_models::ModelKind::Cnn {
             bail!(
                 "model {path} is a {}: only a camera model (cnn) learns online; train one with `tabletop affordances train --model cnn`",
@@ -216,8 +221,13 @@ pub struct MethodOptions {
     pub exploration: Exploration,
     /// The neighbours' vote on each affordance label.
     pub vote: bool,
-    /// Settling τ, in episodes (0: off); it may go with `best`.
+    /// Settling τ, in episodes (0: off); it may go with `best`, as may the next two.
     pub settle: f64,
+    /// Caution with a learned model: the failure probability at which a pair is unsafe until
+    /// seen safe (0: the model's threshold).
+    pub caution: f64,
+    /// Failures remembered by the objects' placement, whatever the dirt.
+    pub failures_by_objects: bool,
     /// The project's best method; the mode and the other techniques must then be left as they
     /// are.
     pub best: bool,
@@ -235,6 +245,8 @@ impl Default for MethodOptions {
             exploration: Exploration::EpsilonGreedy,
             vote: false,
             settle: 0.0,
+            caution: 0.0,
+            failures_by_objects: false,
             best: false,
         }
     }
@@ -258,6 +270,8 @@ impl MethodOptions {
             }
             let mut best = Method::best(affordances);
             best.techniques.settle = self.settle;
+            best.techniques.caution = self.caution;
+            best.techniques.failures_by_objects = self.failures_by_objects;
             best
         } else {
             Method {
@@ -269,6 +283,8 @@ impl MethodOptions {
                     exploration: self.exploration,
                     vote: self.vote,
                     settle: self.settle,
+                    caution: self.caution,
+                    failures_by_objects: self.failures_by_objects,
                 },
             }
         };

@@ -167,6 +167,9 @@ impl Experience {
             }
         }
         experience.model = model;
+        if techniques.failures_by_objects {
+            experience.model.keep_failures_by_objects(grid.cells());
+        }
         experience.sweeper = Sweeper::from_entries(&entries);
         Ok(experience)
     }

@@ -81,6 +81,17 @@ pub struct Techniques {
     /// episodes since the known route last got shorter; the others follow the greedy policy.
     #[serde(skip_serializing_if = "is_zero")]
     pub settle: f64,
+    /// Caution with a learned model, a failure probability in (0, 1) (0: off): a pair the model
+    /// gives at least this is unsafe, in place of the model's own threshold, until the adaptive
+    /// shield sees it safe — an uncertain answer is not taken on trust.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub caution: f64,
+    /// A failure is remembered for the objects' placement it happened in (the arm's, the cup's
+    /// and the sponge's cells and what is held), whatever the dirt: the shield keeps the action
+    /// out in every such state, not only the one that failed (dirt breaks nothing, and a
+    /// source's misses are shared between states that differ only in it).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub failures_by_objects: bool,
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -97,6 +108,8 @@ impl Techniques {
         exploration: Exploration::Guided,
         vote: true,
         settle: 0.0,
+        caution: 0.0,
+        failures_by_objects: false,
     };
 
     /// The paper's method: none of them.
@@ -117,6 +130,17 @@ impl Techniques {
                 "settle = {} is out of range: expected a number of episodes ≥ 0 (0: off)",
                 self.settle
             ));
+        }
+        if !(0.0..1.0).contains(&self.caution) {
+            return Err(format!(
+                "caution = {} is out of range: expected a failure probability in (0, 1) (0: off)",
+                self.caution
+            ));
+        }
+        if self.failures_by_objects && mode != Mode::Adaptive {
+            return Err(
+                "failures_by_objects is what the adaptive shield remembers of a failure: it needs mode = adaptive".into(),
+            );
         }
         if self.settle > 0.0 && self.exploration != Exploration::Guided {
             return Err(
@@ -145,6 +169,12 @@ impl Techniques {
         }
         if self.vote {
             parts.push("vote".into());
+        }
+        if self.caution > 0.0 {
+            parts.push(format!("caution {}", self.caution));
+        }
+        if self.failures_by_objects {
+            parts.push("failures by objects".into());
         }
         if self.settle > 0.0 {
             parts.push(format!("settle {}", self.settle));
@@ -238,6 +268,9 @@ impl Experience {
         let gamma_lambda = gamma * self.techniques.lambda as f32;
         self.traces.clear();
         self.frontier.clear();
+        if self.techniques.failures_by_objects {
+            self.model.keep_failures_by_objects(env.grid().cells());
+        }
         let mut s = env.reset(reset_seed);
         let known = self.model.len();
         self.model.see(s, 0);

@@ -25,7 +25,7 @@ impl<A: Affordances + ?Sized> Affordances for Shielded<'_, A> {
     fn afforded(&mut self, state: StateCode) -> ActionMask {
         let known = self.model.and_then(|m| m.get(state));
         let label = self.label(state);
-        self.corrected(label, known)
+        self.corrected(state, label, known)
     }
 }
 
@@ -43,7 +43,7 @@ impl<A: Affordances + ?Sized> Shielded<'_, A> {
             }
             _ => self.label(known.code),
         };
-        self.corrected(label, own.then_some(known))
+        self.corrected(known.code, label, own.then_some(known))
     }
 
     /// The source's label of `state`, or the neighbours' vote on it.
@@ -56,8 +56,19 @@ impl<A: Affordances + ?Sized> Shielded<'_, A> {
     }
 
     #[inline]
-    fn corrected(&mut self, label: ActionMask, known: Option<&crate::model::Known>) -> ActionMask {
+    fn corrected(
+        &mut self,
+        state: StateCode,
+        label: ActionMask,
+        known: Option<&crate::model::Known>,
+    ) -> ActionMask {
         let afforded = label.intersect(self.all);
+        // A failure kept for its objects' placement keeps the action out whatever the dirt,
+        // unless this very state has seen it safe.
+        let afforded = match self.model {
+            Some(m) => ActionMask::from_bits(afforded.bits() & !m.failed_by_objects(state).bits()),
+            None => afforded,
+        };
         let afforded = match known {
             Some(k) => Model::correct_known(k, afforded).intersect(self.all),
             None => afforded,
@@ -86,5 +97,69 @@ pub fn shielded<'a, A: Affordances + ?Sized>(
         all,
         vote,
         votes,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::test_step;
+    use tabletop_grid::{Action, Status};
+
+    struct Every(ActionMask);
+    impl Affordances for Every {
+        fn afforded(&mut self, _state: StateCode) -> ActionMask {
+            self.0
+        }
+    }
+
+    /// Codes of 3 dirt bits: 0b10_101 and 0b10_011 are one placement of the objects (`0b10`)
+    /// under other dirt, 0b11_011 another. Pick Up fails in the first: it is kept out of the
+    /// second, not of the third, and a state of the placement that saw it safe keeps it.
+    #[test]
+    fn a_failure_kept_by_objects_keeps_the_action_out_whatever_the_dirt() {
+        let all = ActionMask::first(5);
+        let mut model = Model::new();
+        model.keep_failures_by_objects(3);
+        let failed = test_step(0b10_101, -1.0, Status::Failed);
+        model.observe(StateCode(0b10_101), Action::PickUp, &failed);
+        let safe = test_step(0b10_110, -0.01, Status::Running);
+        model.observe(StateCode(0b10_110), Action::PickUp, &safe);
+        let mut source = Every(all);
+        let mut shield = Shielded {
+            source: &mut source,
+            model: Some(&model),
+            all,
+            vote: None,
+            votes: None,
+        };
+        assert!(
+            !shield
+                .afforded(StateCode(0b10_011))
+                .contains(Action::PickUp)
+        );
+        assert!(
+            shield
+                .afforded(StateCode(0b11_011))
+                .contains(Action::PickUp)
+        );
+        assert!(
+            shield
+                .afforded(StateCode(0b10_110))
+                .contains(Action::PickUp)
+        );
+        // Kept only once asked for: without it, the failure stays with its own state.
+        let mut plain = Model::new();
+        plain.observe(StateCode(0b10_101), Action::PickUp, &failed);
+        assert_eq!(
+            plain.failed_by_objects(StateCode(0b10_011)),
+            ActionMask::EMPTY
+        );
+        plain.keep_failures_by_objects(3);
+        assert!(
+            plain
+                .failed_by_objects(StateCode(0b10_011))
+                .contains(Action::PickUp)
+        );
     }
 }
