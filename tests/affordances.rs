@@ -132,9 +132,11 @@ fn a_trained_model_is_evaluated_and_drives_sarsa() {
         "--out",
         &run,
     ]);
+    assert!(text.contains("trained 200 episodes"), "{text}");
+    let summary = std::fs::read_to_string(Path::new(&run).join("summary.json")).unwrap();
     assert!(
-        text.contains("caution 0.05 + failures by objects"),
-        "{text}"
+        summary.contains("vote + caution 0.05 + failures by objects (mlp, adaptive)"),
+        "{summary}"
     );
     let config = std::fs::read_to_string(Path::new(&run).join("config.toml")).unwrap();
     assert!(
