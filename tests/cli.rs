@@ -239,7 +239,7 @@ fn bad_input_gets_one_clear_error_and_writes_nothing() {
                 "--caution",
                 "1.5",
             ],
-            "caution = 1.5 is out of range: expected a failure probability in (0, 1) (0: off)",
+            "--caution 1.5 is out of range: expected a failure probability in (0, 1) (0: off)",
         ),
         (
             vec![
