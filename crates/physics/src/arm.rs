@@ -9,7 +9,7 @@ use rapier3d::prelude::*;
 use rapier3d_urdf::urdf_rs::{self, JointType, Robot};
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
-use crate::config::ArmConfig;
+use crate::arm_config::ArmConfig;
 use crate::error::PhysicsError;
 
 /// The shipped arm, built in so that scenes need not name a file.

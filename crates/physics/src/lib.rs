@@ -17,6 +17,7 @@
 //! ```
 
 mod arm;
+mod arm_config;
 mod breakage;
 mod camera;
 mod clearance;
@@ -31,11 +32,11 @@ mod variation_config;
 mod world;
 
 pub use arm::{Arm, ArmJoint, ArmModel, BUILTIN_URDF, urdf_pose};
+pub use arm_config::{ArmConfig, TOOL_PAD_LINK, TOOL_POINT_LINK, ToolConfig};
 pub use breakage::Breakage;
 pub use camera::{CameraConfig, MAX_CAMERA_FAR, MAX_CAMERA_SIDE};
 pub use config::{
-    ArmConfig, BreakageConfig, CupConfig, DirtConfig, PhysicsConfig, SpongeConfig, SuctionConfig,
-    TOOL_PAD_LINK, TOOL_POINT_LINK, TableConfig, ToolConfig,
+    BreakageConfig, CupConfig, DirtConfig, PhysicsConfig, SpongeConfig, SuctionConfig, TableConfig,
 };
 pub use dirt::Dirt;
 pub use error::PhysicsError;
