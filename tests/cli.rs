@@ -779,6 +779,32 @@ fn record_writes_a_recording_and_train_adds_curves() {
     assert!(bytes.len() > 10_000);
     // Rerun's files start with its magic.
     assert_eq!(&bytes[..4], b"RRF2");
+    // The best method's policy keeps to its adaptive shield and vote, as `eval` plays it (it
+    // looped to the step limit before: its shield's corrections were left out).
+    let best = path(dir.path(), "best");
+    ok(&[
+        "train",
+        "--scene",
+        "scenes/3x1.toml",
+        "--affordances",
+        "oracle",
+        "--best",
+        "--out",
+        &best,
+    ]);
+    let best_q = Path::new(&best).join("q.bin").display().to_string();
+    let text = ok(&[
+        "record",
+        "--scene",
+        "scenes/3x1.toml",
+        "--policy",
+        &best_q,
+        "--episodes",
+        "1",
+        "--out",
+        &path(dir.path(), "best.rrd"),
+    ]);
+    assert!(text.contains("Final after 15 steps"), "{text}");
     refused(
         &[
             "record",

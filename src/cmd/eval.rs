@@ -91,14 +91,12 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let (mut env, mut affordances) =
         run_environment(&args.backend, &loaded, max_steps, &method, run_seed)?;
     // An adaptive shield acts on the labels its experience corrected.
-    let experience = match (&config, method.mode) {
-        (Some(config), tabletop_learn::Mode::Adaptive) => {
-            let spec = config.spec(&loaded);
-            let dir = args.policy.parent().unwrap_or(std::path::Path::new("."));
-            Some(tabletop_runs::train::read_experience(dir, &spec)?)
-        }
-        _ => None,
-    };
+    let experience = tabletop_runs::policy::adaptive_experience(
+        &args.policy,
+        config.as_ref(),
+        &method,
+        &loaded,
+    )?;
     let mut shielded = tabletop_learn::Shielded {
         source: &mut affordances,
         model: experience.as_ref().map(|e| &e.model),

@@ -8,7 +8,9 @@ use anyhow::{Context, Result, anyhow, bail};
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use tabletop_grid::{Action, ActionMask, Affordances, StateCode};
-use tabletop_learn::{AffordanceSource, Checkpoint, EpsilonGreedy, Method};
+use tabletop_learn::{
+    AffordanceSource, Checkpoint, EpsilonGreedy, Experience, Method, Mode, Shielded,
+};
 
 use crate::config::RunConfig;
 use crate::scene_file::LoadedScene;
@@ -20,8 +22,28 @@ pub struct GreedyPolicy {
     pub checkpoint: Checkpoint,
     pub method: Method,
     affordances: AffordanceSource,
+    /// An adaptive run's experience, whose corrections its shield keeps to.
+    experience: Option<Experience>,
     choice: EpsilonGreedy,
     rng: Pcg64Mcg,
+}
+
+/// The experience an adaptive run's shield keeps to, read from beside its checkpoint `policy`;
+/// none for another mode or a checkpoint without its run's `config.toml`.
+pub fn adaptive_experience(
+    policy: &Path,
+    config: Option<&RunConfig>,
+    method: &Method,
+    scene: &LoadedScene,
+) -> Result<Option<Experience>> {
+    match (config, method.mode) {
+        (Some(config), Mode::Adaptive) => {
+            let spec = config.spec(scene);
+            let dir = policy.parent().unwrap_or(Path::new("."));
+            Ok(Some(crate::train::read_experience(dir, &spec)?))
+        }
+        _ => Ok(None),
+    }
 }
 
 /// What the policy chose in a state, and what it saw there.
@@ -66,9 +88,11 @@ impl GreedyPolicy {
                 path.display()
             );
         }
+        let experience = adaptive_experience(path, config.as_ref(), &method, scene)?;
         Ok(GreedyPolicy {
             source,
             affordances: method.affordances.build_for_run(grid, run_seed),
+            experience,
             choice: EpsilonGreedy::new(0.0, method.mode, grid.all_actions()),
             checkpoint,
             method,
@@ -76,13 +100,22 @@ impl GreedyPolicy {
         })
     }
 
-    /// The greedy action in `state`.
+    /// The greedy action in `state`, kept to the shield as the run's evaluation keeps to it:
+    /// its experience's corrections in adaptive mode, the neighbours' vote with the vote.
     pub fn decide(&mut self, state: StateCode) -> Decision {
         let q = self.checkpoint.q.row(state).to_vec();
-        let afforded = self.affordances.afforded(state);
+        let grid = self.checkpoint.grid;
+        let mut shielded = Shielded {
+            source: &mut self.affordances,
+            model: self.experience.as_ref().map(|e| &e.model),
+            all: grid.all_actions(),
+            vote: self.method.techniques.vote.then_some(grid.cells()),
+            votes: None,
+        };
+        let afforded = shielded.afforded(state);
         let action = self
             .choice
-            .select(&q, state, &mut self.affordances, &mut self.rng)
+            .select(&q, state, &mut shielded, &mut self.rng)
             .action;
         Decision {
             action,
