@@ -4,6 +4,9 @@ use std::path::Path;
 
 use serde_json::Value;
 
+use tabletop_grid::route_return;
+use tabletop_learn::{AffordanceSpec, MeanStd, Method, Mode};
+
 use crate::markdown::Table;
 use crate::report_markdown::{ModelFigures, models_table};
 
@@ -38,21 +41,27 @@ fn method<'a>(size: &'a Value, name: &str) -> Result<Option<&'a Value>, String> 
         .find(|m| m.get("method").and_then(Value::as_str) == Some(name)))
 }
 
-/// `mean ± std` of a summary (`{mean, std, n}`), to 2 decimals.
+/// `mean ± std` of a summary (`{mean, std, n}`), as the report writes it.
 fn mean_std(summary: &Value) -> Result<String, String> {
-    Ok(format!(
-        "{:.2} ± {:.2}",
-        number(summary, "mean")?,
-        number(summary, "std")?
-    ))
+    let (mean, std) = (number(summary, "mean")?, number(summary, "std")?);
+    Ok(MeanStd { mean, std, n: 0 }.to_string())
 }
 
-/// The best method's name on a source (`oracle`, `mlp`), settled after `settle` episodes.
+/// The best method's name on a source (`oracle`, `mlp`), settled after `settle` episodes: its
+/// report label.
 fn best(source: &str, settle: Option<f64>) -> String {
-    match settle {
-        Some(tau) => format!("guided + sweeping 50 + vote + settle {tau} ({source}, adaptive)"),
-        None => format!("guided + sweeping 50 + vote ({source}, adaptive)"),
-    }
+    let affordances = match source {
+        "oracle" => Method::oracle(0.9, Mode::Explore).affordances,
+        kind => AffordanceSpec::Model {
+            path: String::new(),
+            kind: kind.into(),
+            online: false,
+            table: None,
+        },
+    };
+    let mut method = Method::best(affordances);
+    method.techniques.settle = settle.unwrap_or(0.0);
+    method.label()
 }
 
 pub(super) fn reproduce_evaluation(report: &Value) -> Result<String, String> {
@@ -83,11 +92,12 @@ pub(super) fn reproduce_evaluation(report: &Value) -> Result<String, String> {
         let paper = field(size, "paper_evaluation")?;
         for k in 0..2 {
             row.push(match paper.get(k).and_then(Value::as_array) {
-                Some(p) => format!(
-                    "{:.2} ± {:.2}",
-                    p[0].as_f64().unwrap_or(f64::NAN),
-                    p[1].as_f64().unwrap_or(f64::NAN)
-                ),
+                Some(p) => MeanStd {
+                    mean: p[0].as_f64().unwrap_or(f64::NAN),
+                    std: p[1].as_f64().unwrap_or(f64::NAN),
+                    n: 0,
+                }
+                .to_string(),
                 None => "—".into(),
             });
         }
@@ -102,11 +112,6 @@ fn whole_or_tenth(x: f64) -> String {
         true => format!("{x:.0}"),
         false => format!("{x:.1}"),
     }
-}
-
-/// The greedy return of a route of `steps` steps: −0.01 a step, +1 at the last.
-fn route_return(steps: f64) -> f64 {
-    1.0 - 0.01 * (steps - 1.0)
 }
 
 pub(super) fn reproduce_settling(report: &Value) -> Result<String, String> {
@@ -135,7 +140,9 @@ pub(super) fn reproduce_settling(report: &Value) -> Result<String, String> {
             .iter()
             .find(|(s, _)| s == name)
             .and_then(|(_, o)| *o)
-            .map_or("—".into(), |steps| format!("{:.2}", route_return(steps)));
+            .map_or("—".into(), |steps| {
+                format!("{:.2}", route_return(steps as u32))
+            });
         // Oracle | MLP, each cell.
         let pair = |settle: Option<f64>, what: &dyn Fn(&Value) -> Result<String, String>| {
             let cells = ["oracle", "mlp"]
