@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import time
 from pathlib import Path
@@ -99,16 +100,23 @@ def tabletop_rate(binary: str, seconds: float) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     here = Path(__file__).resolve().parents[1]
-    parser.add_argument("--tabletop", default=str(here / "target" / "release" / "tabletop"))
+    target = Path(os.environ.get("CARGO_TARGET_DIR", Path.home() / ".cache" / "tabletop" / "target"))
+    parser.add_argument("--tabletop", default=str(target / "release" / "tabletop"))
     parser.add_argument("--seconds", type=float, default=5.0)
     parser.add_argument("--repeats", type=int, default=3, help="interleaved runs; the best of each")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--label", default="tabletop", help="what the JSON calls this build")
     args = parser.parse_args()
     # Interleaved, best of each: the machine's drift falls on both alike.
     runs = [(tabletop_rate(args.tabletop, args.seconds), mujoco_rate(args.seconds)) for _ in range(args.repeats)]
     ours = max((r[0] for r in runs), key=lambda c: c["steps_per_second"])
     peer = max((r[1] for r in runs), key=lambda c: c["steps_per_second"])
-    result = {"tabletop": ours, "mujoco": peer, "ratio": ours["steps_per_second"] / peer["steps_per_second"]}
+    result = {
+        "build": args.label,
+        "tabletop": ours,
+        "mujoco": peer,
+        "ratio": ours["steps_per_second"] / peer["steps_per_second"],
+    }
     if args.json:
         print(json.dumps(result, indent=2))
     else:

@@ -3,9 +3,16 @@
 # working copy of its seed corpus (fuzz/corpus/TARGET, left as committed), and prints per target
 # the executions, coverage and crashes. A crash input lands in fuzz/artifacts/TARGET/: fix the
 # bug, then copy the input to fuzz/regressions/TARGET/, which `cargo test` replays on stable.
+# With --json FILE it also writes the figures there, the input of the guide's fuzzing table
+# (`tabletop docs tables`, generator `fuzz-summary`).
 #
-#   scripts/fuzz.sh [SECONDS] [TARGET…]
+#   scripts/fuzz.sh [--json FILE] [SECONDS] [TARGET…]
 set -euo pipefail
+json=""
+if [ "${1:-}" = "--json" ]; then
+    json="$(realpath -m "$2")"
+    shift 2
+fi
 cd "$(dirname "$0")/../fuzz"
 seconds="${1:-60}"
 shift || true
@@ -17,6 +24,7 @@ export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/tabletop/fuzz-target}"
 work="${TABLETOP_FUZZ_CORPUS:-$HOME/.cache/tabletop/fuzz-corpus}"
 cargo +nightly fuzz build
 printf '%-12s %12s %8s %8s %8s\n' target executions cov features crashes
+rows=()
 for target in "${targets[@]}"; do
     mkdir -p "$work/$target" "artifacts/$target"
     cp -n corpus/"$target"/* "$work/$target"/ 2>/dev/null || true
@@ -29,5 +37,20 @@ for target in "${targets[@]}"; do
     cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*' || echo 0)
     ft=$(grep -o 'ft: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*' || echo 0)
     crashes=$(find "artifacts/$target" -type f | wc -l)
+    regressions=$(find "regressions/$target" -type f 2>/dev/null | wc -l)
     printf '%-12s %12s %8s %8s %8s\n' "$target" "${execs:-0}" "${cov:-0}" "${ft:-0}" "$crashes"
+    rows+=("$(printf '{"target": "%s", "executions": %s, "coverage": %s, "features": %s, "crashes": %s, "regressions": %s}' \
+        "$target" "${execs:-0}" "${cov:-0}" "${ft:-0}" "$crashes" "$regressions")")
 done
+if [ -n "$json" ]; then
+    # Written beside, then renamed: a killed run leaves the old figures whole.
+    {
+        printf '{\n  "seconds": %s,\n  "toolchain": "%s",\n  "targets": [\n' "$seconds" "$(rustc +nightly --version)"
+        for i in "${!rows[@]}"; do
+            sep=","; [ "$i" -eq $((${#rows[@]} - 1)) ] && sep=""
+            printf '    %s%s\n' "${rows[$i]}" "$sep"
+        done
+        printf '  ]\n}\n'
+    } >"$json.tmp"
+    mv "$json.tmp" "$json"
+fi

@@ -219,7 +219,9 @@ fn check_tree(robot: &urdf_rs::Robot) -> Result<(), String> {
 const MAX_URDF_BYTES: u64 = 64 << 20;
 
 fn resolve_mesh(dir: &Path, name: &str) -> Option<PathBuf> {
-    let existing = |p: PathBuf| p.is_file().then_some(p);
+    // Absolute: rapier3d-urdf joins the name to the URDF's folder again, which a relative
+    // name would then miss (and it skips a mesh it cannot read without a word).
+    let existing = |p: PathBuf| p.is_file().then(|| std::path::absolute(&p).unwrap_or(p));
     if let Some(rest) = name.strip_prefix("package://") {
         let (package, path) = rest.split_once('/')?;
         return dir.ancestors().take(4).find_map(|base| {

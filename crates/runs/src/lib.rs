@@ -20,6 +20,7 @@ pub mod backend;
 pub mod camera_source;
 pub mod config;
 pub mod dataset;
+pub mod digest;
 pub mod model_file;
 pub mod output;
 pub mod physical_dataset;

@@ -15,8 +15,9 @@ use std::path::Path;
 use serde_json::Value;
 
 use tables::{
-    breakage_thresholds, camera_peer, check_agreement, reproduce_evaluation, reproduce_failures,
-    reproduce_models, reproduce_settling, train_summaries,
+    breakage_thresholds, camera_peer, check_agreement, fuzz_summary, mujoco_peer,
+    reproduce_evaluation, reproduce_failures, reproduce_models, reproduce_settling, side_by_side,
+    train_summaries,
 };
 
 mod tables;
@@ -53,6 +54,18 @@ pub const GENERATORS: &[(&str, &str)] = &[
     (
         "breakage-thresholds",
         "the robot's thresholds example, --json: the cup's peak impulses against the thresholds",
+    ),
+    (
+        "mujoco-peer",
+        "`benchmarks/mujoco_peer.py --json` runs: steps/s beside MuJoCo's, one row per build",
+    ),
+    (
+        "side-by-side",
+        "`benchmarks/side_by_side.py --json`: two builds' physics and primitives rates",
+    ),
+    (
+        "fuzz-summary",
+        "`scripts/fuzz.sh --json`: per target its executions, coverage and crashes",
     ),
     (
         "train-summaries",
@@ -135,6 +148,7 @@ pub fn generate(generator: &str, inputs: &[Value]) -> Result<String, String> {
     match generator {
         "check-agreement" => return check_agreement(inputs),
         "train-summaries" => return train_summaries(inputs),
+        "mujoco-peer" => return mujoco_peer(inputs),
         _ => {}
     }
     let [input] = inputs else {
@@ -147,6 +161,8 @@ pub fn generate(generator: &str, inputs: &[Value]) -> Result<String, String> {
         "reproduce-failures" => reproduce_failures(input),
         "camera-peer" => camera_peer(input),
         "breakage-thresholds" => breakage_thresholds(input),
+        "fuzz-summary" => fuzz_summary(input),
+        "side-by-side" => side_by_side(input),
         other => Err(format!(
             "unknown generator `{other}`: expected one of {}",
             GENERATORS

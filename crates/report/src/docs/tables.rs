@@ -466,3 +466,80 @@ pub(super) fn breakage_thresholds(measured: &Value) -> Result<String, String> {
     }
     Ok(table.render())
 }
+
+/// `scripts/fuzz.sh --json`: per target its executions, coverage and features in the run, the
+/// crash inputs it left, and the inputs of crashes fixed before and kept as regressions.
+pub(super) fn fuzz_summary(fuzz: &Value) -> Result<String, String> {
+    let mut table = Table::new([
+        "target",
+        "executions",
+        "coverage (edges)",
+        "features",
+        "crashes in this run",
+        "crashes fixed before (kept)",
+    ]);
+    for target in field(fuzz, "targets")?
+        .as_array()
+        .ok_or("`targets` is not a list")?
+    {
+        let name = field(target, "target")?
+            .as_str()
+            .ok_or("a target's `target` is not a name")?;
+        let count = |key| number(target, key).map(|x| crate::thousands(x as u64));
+        table.row([
+            format!("`{name}`"),
+            count("executions")?,
+            count("coverage")?,
+            count("features")?,
+            count("crashes")?,
+            count("regressions")?,
+        ]);
+    }
+    Ok(table.render())
+}
+
+/// `benchmarks/mujoco_peer.py --json` runs, one row each: the build, its steps per second with
+/// the arm moving, MuJoCo's on the comparable scene in the same minutes, and the ratio.
+pub(super) fn mujoco_peer(runs: &[Value]) -> Result<String, String> {
+    let mut table = Table::new(["build", "tabletop, steps/s", "MuJoCo, steps/s", "ratio"]);
+    for run in runs {
+        let version = field(field(run, "mujoco")?, "version")?
+            .as_str()
+            .unwrap_or("?");
+        table.row([
+            field(run, "build")?
+                .as_str()
+                .unwrap_or("tabletop")
+                .to_string(),
+            crate::thousands(number(field(run, "tabletop")?, "steps_per_second")?.round() as u64),
+            format!(
+                "{} (MuJoCo {version})",
+                crate::thousands(number(field(run, "mujoco")?, "steps_per_second")?.round() as u64)
+            ),
+            format!("{:.2}", number(run, "ratio")?),
+        ]);
+    }
+    Ok(table.render())
+}
+
+/// `benchmarks/side_by_side.py --json`: per case the build before and after, best of the
+/// interleaved repeats, and the ratio.
+pub(super) fn side_by_side(measured: &Value) -> Result<String, String> {
+    let mut table = Table::new(["case", "before", "after", "after / before"]);
+    for row in field(measured, "rows")?
+        .as_array()
+        .ok_or("`rows` is not a list")?
+    {
+        let unit = field(row, "unit")?.as_str().unwrap_or("");
+        let figure = |key| {
+            number(row, key).map(|x| format!("{} {unit}", crate::thousands(x.round() as u64)))
+        };
+        table.row([
+            field(row, "case")?.as_str().unwrap_or("?").to_string(),
+            figure("before")?,
+            figure("after")?,
+            format!("{:.2}×", number(row, "ratio")?),
+        ]);
+    }
+    Ok(table.render())
+}
