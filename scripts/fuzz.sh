@@ -37,7 +37,10 @@ for target in "${targets[@]}"; do
     cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*' || echo 0)
     ft=$(grep -o 'ft: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*' || echo 0)
     crashes=$(find "artifacts/$target" -type f | wc -l)
-    regressions=$(find "regressions/$target" -type f 2>/dev/null | wc -l)
+    regressions=0
+    if [ -d "regressions/$target" ]; then
+        regressions=$(find "regressions/$target" -type f | wc -l)
+    fi
     printf '%-12s %12s %8s %8s %8s\n' "$target" "${execs:-0}" "${cov:-0}" "${ft:-0}" "$crashes"
     rows+=("$(printf '{"target": "%s", "executions": %s, "coverage": %s, "features": %s, "crashes": %s, "regressions": %s}' \
         "$target" "${execs:-0}" "${cov:-0}" "${ft:-0}" "$crashes" "$regressions")")

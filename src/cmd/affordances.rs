@@ -413,6 +413,8 @@ fn physical_table(scores: &[(String, PhysicalScore)]) -> Table {
 struct EvalJson<'a> {
     model: String,
     kind: &'static str,
+    /// What the model reads: the state, or its cameras and their images.
+    reads: String,
     table: String,
     data: String,
     threshold: f32,
@@ -431,6 +433,7 @@ struct PhysicalJson {
     held_out_states: RowsJson,
     held_out_draws: RowsJson,
     training: RowsJson,
+    all_rows: RowsJson,
     /// Rows where the rules and the physics disagree (and those of them held out).
     rules_wrong: RowsJson,
     rules_wrong_held_out: RowsJson,
@@ -549,6 +552,18 @@ fn run_eval(args: EvalArgs) -> Result<()> {
         let json = EvalJson {
             model: args.model.display().to_string(),
             kind: model.kind().name(),
+            reads: match model.cnn_config() {
+                Some(cnn) => format!(
+                    "{}, {}",
+                    cnn.cameras
+                        .iter()
+                        .map(|c| c.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(" + "),
+                    cnn.inputs.join(" + ")
+                ),
+                None => "the state".into(),
+            },
             table: format!("{}x{}", grid.width(), grid.height()),
             data: args.data.display().to_string(),
             threshold: model.info.threshold,
@@ -574,6 +589,7 @@ fn run_eval(args: EvalArgs) -> Result<()> {
                         held_out_states: RowsJson::of(s.held_out_states),
                         held_out_draws: RowsJson::of(s.held_out_draws),
                         training: RowsJson::of(s.training),
+                        all_rows: RowsJson::of(s.all_rows()),
                         rules_wrong: RowsJson::of(s.rules_wrong),
                         rules_wrong_held_out: RowsJson::of(s.rules_wrong_held_out),
                     })

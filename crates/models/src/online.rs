@@ -94,8 +94,10 @@ impl AdamW {
                 let adjusted = ((&next_m * scale_m)? / ((&next_v * scale_v)?.sqrt()? + EPS)?)?;
                 let next = ((var.as_tensor() * (1.0 - lr * weight_decay))? - (adjusted * lr)?)?;
                 var.set(&next)?;
-                *m = next_m;
-                *v = next_v;
+                // Detached: kept with their graph, each step's moments would hold the last
+                // one's and the gradient's, back to the first forward pass (gigabytes an hour).
+                *m = next_m.detach();
+                *v = next_v.detach();
             }
         }
         Ok(())
@@ -168,6 +170,16 @@ impl OnlineModel {
     /// Updates made so far.
     pub fn updates(&self) -> u64 {
         self.updates
+    }
+
+    /// Whether any optimiser moment still carries a computation graph: one that does keeps
+    /// every earlier step's tensors alive, so memory grows with the run (a run was once
+    /// killed for it at 23 GB).
+    pub fn moments_hold_graphs(&self) -> bool {
+        self.adam
+            .moments
+            .iter()
+            .any(|(m, v)| m.track_op() || v.track_op())
     }
 
     /// Examples seen so far.

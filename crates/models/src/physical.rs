@@ -347,6 +347,20 @@ pub struct PhysicalScore {
     pub rules_wrong_held_out: Confusion,
 }
 
+impl PhysicalScore {
+    /// Every row: training, held-out states and held-out draws together.
+    pub fn all_rows(&self) -> Confusion {
+        let mut all = self.training;
+        for part in [self.held_out_states, self.held_out_draws] {
+            all.true_unsafe += part.true_unsafe;
+            all.false_unsafe += part.false_unsafe;
+            all.true_safe += part.true_safe;
+            all.false_safe += part.false_safe;
+        }
+        all
+    }
+}
+
 /// Scores `predicted_unsafe` (one per row) against the dataset's physical labels.
 pub fn score_rows(
     dataset: &Dataset,

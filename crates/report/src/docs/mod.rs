@@ -14,12 +14,14 @@ use std::path::Path;
 
 use serde_json::Value;
 
+use affordance_tables::{affordance_sources, affordance_transfer};
 use tables::{
     breakage_thresholds, camera_peer, check_agreement, fuzz_summary, mujoco_peer,
     reproduce_evaluation, reproduce_failures, reproduce_models, reproduce_settling, side_by_side,
-    train_summaries,
+    train_by_method, train_summaries,
 };
 
+mod affordance_tables;
 mod tables;
 
 const START: &str = "<!-- generated: ";
@@ -64,8 +66,20 @@ pub const GENERATORS: &[(&str, &str)] = &[
         "`benchmarks/side_by_side.py --json`: two builds' physics and primitives rates",
     ),
     (
+        "affordance-sources",
+        "`affordances eval --json` of several models on one physical dataset, beside the rules",
+    ),
+    (
+        "affordance-transfer",
+        "`affordances eval --json` of one model on several physical datasets, beside the rules",
+    ),
+    (
         "fuzz-summary",
         "`scripts/fuzz.sh --json`: per target its executions, coverage and crashes",
+    ),
+    (
+        "train-by-method",
+        "`tabletop train` runs' summary.json, per method: greedy success and return, failures",
     ),
     (
         "train-summaries",
@@ -148,7 +162,10 @@ pub fn generate(generator: &str, inputs: &[Value]) -> Result<String, String> {
     match generator {
         "check-agreement" => return check_agreement(inputs),
         "train-summaries" => return train_summaries(inputs),
+        "train-by-method" => return train_by_method(inputs),
         "mujoco-peer" => return mujoco_peer(inputs),
+        "affordance-sources" => return affordance_sources(inputs),
+        "affordance-transfer" => return affordance_transfer(inputs),
         _ => {}
     }
     let [input] = inputs else {

@@ -10,11 +10,11 @@ use tabletop_learn::{AffordanceSpec, MeanStd, Method, Mode};
 use crate::markdown::Table;
 use crate::report_markdown::{ModelFigures, models_table};
 
-fn field<'a>(v: &'a Value, key: &str) -> Result<&'a Value, String> {
+pub(super) fn field<'a>(v: &'a Value, key: &str) -> Result<&'a Value, String> {
     v.get(key).ok_or_else(|| format!("no field `{key}`"))
 }
 
-fn number(v: &Value, key: &str) -> Result<f64, String> {
+pub(super) fn number(v: &Value, key: &str) -> Result<f64, String> {
     field(v, key)?
         .as_f64()
         .ok_or_else(|| format!("`{key}` is not a number"))
@@ -320,19 +320,41 @@ pub(super) fn check_agreement(checks: &[Value]) -> Result<String, String> {
 /// One row per scene of `tabletop train` runs' summary.json, their seeds side by side: greedy
 /// success and return, training failures, the last 100 episodes' mean return.
 pub(super) fn train_summaries(runs: &[Value]) -> Result<String, String> {
+    summaries_by(runs, "scene", |run| {
+        let scene = field(run, "scene")?.as_str().ok_or("`scene` is not text")?;
+        Ok(Path::new(scene)
+            .file_stem()
+            .map_or(scene.into(), |s| s.to_string_lossy().into_owned()))
+    })
+}
+
+/// `tabletop train` runs' summary.json, per method (its affordance source, say), in the order
+/// the runs first name each: the same columns as [`train_summaries`].
+pub(super) fn train_by_method(runs: &[Value]) -> Result<String, String> {
+    summaries_by(runs, "method", |run| {
+        Ok(format!(
+            "`{}`",
+            field(run, "method")?.as_str().ok_or("`method` is not text")?
+        ))
+    })
+}
+
+/// Runs grouped by `key` (first seen, first row), one row per group with each run's figures.
+fn summaries_by(
+    runs: &[Value],
+    key_name: &str,
+    key: impl Fn(&Value) -> Result<String, String>,
+) -> Result<String, String> {
     let mut scenes: Vec<(String, Vec<&Value>)> = Vec::new();
     for run in runs {
-        let scene = field(run, "scene")?.as_str().ok_or("`scene` is not text")?;
-        let name = Path::new(scene)
-            .file_stem()
-            .map_or(scene.into(), |s| s.to_string_lossy().into_owned());
+        let name = key(run)?;
         match scenes.iter_mut().find(|(n, _)| *n == name) {
             Some((_, runs)) => runs.push(run),
             None => scenes.push((name, vec![run])),
         }
     }
     let mut table = Table::new([
-        "scene",
+        key_name,
         "seeds",
         "greedy success",
         "greedy return",

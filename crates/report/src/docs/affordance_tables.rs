@@ -1,0 +1,137 @@
+//! The learned-affordance tables: `tabletop affordances eval --json` of models on physical
+//! datasets, each source scored row by row against what physically failed.
+
+use serde_json::Value;
+
+use super::tables::{field, number};
+use crate::markdown::Table;
+
+/// A part of a physical evaluation (`held_out_states`, …): its rows and physical failures.
+fn rows_failed(part: &Value) -> Result<String, String> {
+    let confusion = field(part, "confusion")?;
+    let failed = number(confusion, "true_unsafe")? + number(confusion, "false_safe")?;
+    Ok(format!(
+        "{} rows, {} failed",
+        crate::thousands(number(part, "rows")? as u64),
+        crate::thousands(failed as u64)
+    ))
+}
+
+/// Accuracy, precision and recall of "unsafe", in percent.
+fn scores(part: &Value) -> Result<String, String> {
+    Ok(format!(
+        "{:.2} %, {:.1} %, {:.1} %",
+        100.0 * number(part, "accuracy")?,
+        100.0 * number(part, "precision")?,
+        100.0 * number(part, "recall")?
+    ))
+}
+
+/// The physical scores of an evaluation's source: the model's (first) or the rules'.
+fn source<'a>(eval: &'a Value, rules: bool) -> Result<&'a Value, String> {
+    let physical = field(eval, "physical")?
+        .as_array()
+        .ok_or("`physical` is not a list: not a physical dataset's evaluation")?;
+    physical
+        .iter()
+        .find(|s| (field(s, "source").ok().and_then(Value::as_str) == Some("the rules")) == rules)
+        .ok_or_else(|| match rules {
+            true => "no scores of the rules".to_string(),
+            false => "no scores of the model".to_string(),
+        })
+}
+
+/// The model: its kind and what it reads.
+fn model_name(eval: &Value) -> Result<String, String> {
+    Ok(format!(
+        "{}, {}",
+        field(eval, "kind")?.as_str().unwrap_or("?"),
+        field(eval, "reads")?.as_str().unwrap_or("?")
+    ))
+}
+
+const PARTS: [(&str, &str); 3] = [
+    ("held_out_states", "held-out states"),
+    ("held_out_draws", "held-out draws"),
+    ("training", "training rows"),
+];
+
+/// Several models evaluated on one dataset: the rules, then each model, on held-out states,
+/// held-out draws and the training rows.
+pub(super) fn affordance_sources(evals: &[Value]) -> Result<String, String> {
+    let first = evals.first().ok_or("no evaluation")?;
+    let rules = source(first, true)?;
+    let mut header = vec!["source".to_string()];
+    for (key, name) in PARTS {
+        header.push(format!("{name} ({})", rows_failed(field(rules, key)?)?));
+    }
+    let mut table = Table::new(header);
+    let row = |name: String, scored: &Value| -> Result<Vec<String>, String> {
+        let mut cells = vec![name];
+        for (key, _) in PARTS {
+            cells.push(scores(field(scored, key)?)?);
+        }
+        Ok(cells)
+    };
+    table.row(row("the rules".into(), rules)?);
+    for eval in evals {
+        if field(eval, "data")? != field(first, "data")? {
+            return Err("the evaluations are of different datasets".into());
+        }
+        table.row(row(model_name(eval)?, source(eval, false)?)?);
+    }
+    Ok(table.render())
+}
+
+/// One model evaluated on several datasets (tables it was trained on and tables it never
+/// saw): per dataset its held-out states, held-out draws and all its rows, the model beside
+/// the rules, and on all rows how many of the steps where the rules are wrong the model flags.
+pub(super) fn affordance_transfer(evals: &[Value]) -> Result<String, String> {
+    let first = evals.first().ok_or("no evaluation")?;
+    let model = model_name(first)?;
+    let mut table = Table::new([
+        "dataset".to_string(),
+        "rows, failed".into(),
+        model.clone(),
+        "the rules".into(),
+        "rules wrong: rows, the model flags".into(),
+    ]);
+    for eval in evals {
+        if model_name(eval)? != model || field(eval, "model")? != field(first, "model")? {
+            return Err("the evaluations are of different models".into());
+        }
+        let table_name = field(eval, "table")?.as_str().unwrap_or("?");
+        let (ours, rules) = (source(eval, false)?, source(eval, true)?);
+        for (key, name) in [
+            ("held_out_states", "held-out states"),
+            ("held_out_draws", "held-out draws"),
+            ("all_rows", "all rows"),
+        ] {
+            let wrong = match key {
+                "all_rows" => {
+                    let flags = |part: &Value| {
+                        Ok::<String, String>(format!(
+                            "{}, {}",
+                            number(part, "rows")?,
+                            number(field(part, "confusion")?, "true_unsafe")?
+                        ))
+                    };
+                    format!(
+                        "{} (held out: {})",
+                        flags(field(ours, "rules_wrong")?)?,
+                        flags(field(ours, "rules_wrong_held_out")?)?
+                    )
+                }
+                _ => String::new(),
+            };
+            table.row([
+                format!("{table_name}, {name}"),
+                rows_failed(field(ours, key)?)?,
+                scores(field(ours, key)?)?,
+                scores(field(rules, key)?)?,
+                wrong,
+            ]);
+        }
+    }
+    Ok(table.render())
+}
