@@ -223,7 +223,10 @@ fn an_online_model_learns_from_a_stream_and_resumes_exactly() {
     let midway = online.to_bytes().unwrap();
     feed(&mut online, 500..800);
     assert_eq!(online.updates(), 200);
-    assert!(!online.moments_hold_graphs(), "memory would grow with every update");
+    assert!(
+        !online.moments_hold_graphs(),
+        "memory would grow with every update"
+    );
     let mut restored = OnlineModel::from_bytes(&midway).unwrap();
     feed(&mut restored, 500..800);
     assert_eq!(restored.to_bytes().unwrap(), online.to_bytes().unwrap());

@@ -334,7 +334,9 @@ pub(super) fn train_by_method(runs: &[Value]) -> Result<String, String> {
     summaries_by(runs, "method", |run| {
         Ok(format!(
             "`{}`",
-            field(run, "method")?.as_str().ok_or("`method` is not text")?
+            field(run, "method")?
+                .as_str()
+                .ok_or("`method` is not text")?
         ))
     })
 }
