@@ -28,7 +28,7 @@ fn scores(part: &Value) -> Result<String, String> {
 }
 
 /// The physical scores of an evaluation's source: the model's (first) or the rules'.
-fn source<'a>(eval: &'a Value, rules: bool) -> Result<&'a Value, String> {
+fn source(eval: &Value, rules: bool) -> Result<&Value, String> {
     let physical = field(eval, "physical")?
         .as_array()
         .ok_or("`physical` is not a list: not a physical dataset's evaluation")?;
