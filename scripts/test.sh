@@ -8,8 +8,8 @@ cargo test --workspace --release
 # The vendored rapier's own multibody tests, on its patch (its kernels and LU among them); the
 # whole of rapier's suite is `cargo test --release --manifest-path vendor/rapier3d/Cargo.toml
 # --features enhanced-determinism` (minutes more: see the guide's physics chapter).
-cargo test --release --manifest-path vendor/rapier3d/Cargo.toml --features enhanced-determinism \
-    --lib multibody
+cargo test --release --locked --manifest-path vendor/rapier3d/Cargo.toml \
+    --features enhanced-determinism --lib multibody
 venv="${TABLETOP_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/tabletop/venv}"
 if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"

@@ -51,7 +51,8 @@ case "${1:-}" in
         orig=$(release "$version")
         tmp=$(mktemp -d)
         cp -r "$orig" "$tmp/rapier3d"
-        rm -f "$tmp/rapier3d/Cargo.lock" "$tmp/rapier3d/.cargo-ok"
+        # The release's own Cargo.lock is kept: its tests run on the versions it was released with.
+        rm -f "$tmp/rapier3d/.cargo-ok"
         (cd "$tmp/rapier3d" && patch --quiet -p1 --no-backup-if-mismatch <"$OLDPWD/vendor/rapier3d.patch")
         rm -rf vendor/rapier3d
         mv "$tmp/rapier3d" vendor/rapier3d
