@@ -5,6 +5,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --workspace --release
+# The API docs build without a warning (a link to a private item, say); in the release profile
+# they reuse the dependencies the tests built.
+RUSTDOCFLAGS="-D warnings" cargo doc --release --workspace --no-deps --quiet
 # The vendored rapier's own multibody tests, on its patch (its kernels and LU among them); the
 # whole of rapier's suite is `cargo test --release --manifest-path vendor/rapier3d/Cargo.toml
 # --features enhanced-determinism` (minutes more: see the guide's physics chapter).

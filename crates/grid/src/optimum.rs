@@ -9,7 +9,7 @@ use crate::{Cell, Grid, Object, State, Status};
 /// The fewest steps from `start` to the final state, failed steps excluded, by A* over at most
 /// `budget` states; `None` when the search passes it first.
 ///
-/// The bound on the steps left, [`steps_left_bound`], never exceeds the true count, so the first
+/// The bound on the steps left, `steps_left_bound`, never exceeds the true count, so the first
 /// route found to the final state is a shortest one; since it may drop by more than one in a
 /// step, a state reached again by a shorter way is searched again.
 pub fn shortest_route(grid: &Grid, start: &State, budget: usize) -> Option<u32> {
