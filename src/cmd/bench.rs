@@ -223,9 +223,7 @@ fn physics(args: &BenchArgs) -> Result<()> {
         while started.elapsed().as_secs_f64() < args.seconds {
             for _ in 0..240 {
                 if case == "arm moving" {
-                    let phase = (steps as f64 * dt * std::f64::consts::PI).sin() as f32;
-                    let targets: Vec<f32> = ready.iter().map(|q| q + 0.3 * phase).collect();
-                    world.set_joint_targets(&targets);
+                    world.set_joint_targets(&tabletop_runs::digest::swing(&ready, steps, dt));
                 }
                 world.step()?;
                 steps += 1;

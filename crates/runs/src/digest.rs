@@ -93,6 +93,13 @@ pub fn random_episodes(loaded: &LoadedScene, episodes: u64) -> Result<Digest> {
     })
 }
 
+/// The joint targets of the "arm moving" case at `step`: every joint ±0.3 rad around `ready`,
+/// at 0.5 Hz (what `tabletop bench physics` times and [`arm_moving`] digests).
+pub fn swing(ready: &[f32], step: u64, dt: f64) -> Vec<f32> {
+    let phase = (step as f64 * dt * std::f64::consts::PI).sin() as f32;
+    ready.iter().map(|q| q + 0.3 * phase).collect()
+}
+
 /// `tabletop bench physics`'s "arm moving" case for `steps` steps (every joint ±0.3 rad around
 /// the ready pose at 0.5 Hz): a fixed amount of stepping, for an instruction count, say.
 pub fn arm_moving(loaded: &LoadedScene, steps: u64) -> Result<Digest> {
@@ -105,9 +112,7 @@ pub fn arm_moving(loaded: &LoadedScene, steps: u64) -> Result<Digest> {
     let dt = world.time_step() as f64;
     let mut fnv = Fnv::new();
     for step in 0..steps {
-        let phase = (step as f64 * dt * std::f64::consts::PI).sin() as f32;
-        let targets: Vec<f32> = ready.iter().map(|q| q + 0.3 * phase).collect();
-        world.set_joint_targets(&targets);
+        world.set_joint_targets(&swing(&ready, step, dt));
         world.step()?;
         fnv.world(&world);
     }
