@@ -4,6 +4,10 @@ one build, then the other, `--repeats` times; the best of each kept, since this 
 drift only ever slows a run down).
 
     python benchmarks/side_by_side.py --before OLD/tabletop --after target/release/tabletop [--json]
+        [--before-root OLD] [--only primitives]
+
+`--before-root` is the before build's checkout: it reads its own scene files from there (a
+change may change a scene too). `--only` keeps the cases whose label contains it.
 
 With `--json`, what `tabletop docs tables` writes the guide's side-by-side table from
 (generator `side-by-side`).
@@ -26,10 +30,10 @@ CASES = [
 ]
 
 
-def rate(binary: str, bench: str, scene: str, case: str | None, seconds: float) -> float:
+def rate(binary: str, root: Path, bench: str, scene: str, case: str | None, seconds: float) -> float:
     out = subprocess.run(
-        [binary, "bench", bench, "--scene", str(ROOT / scene), "--seconds", str(seconds), "--json"],
-        check=True, capture_output=True, text=True, cwd=ROOT,
+        [binary, "bench", bench, "--scene", str(root / scene), "--seconds", str(seconds), "--json"],
+        check=True, capture_output=True, text=True, cwd=root,
     ).stdout
     report = json.loads(out)
     if case is None:
@@ -43,14 +47,18 @@ def main() -> None:
     parser.add_argument("--after", required=True)
     parser.add_argument("--seconds", type=float, default=2.0)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--before-root", type=Path, default=ROOT)
+    parser.add_argument("--only", default="")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     rows = []
     for label, bench, scene, case, unit in CASES:
+        if args.only not in label:
+            continue
         before, after = [], []
         for _ in range(args.repeats):
-            before.append(rate(args.before, bench, scene, case, args.seconds))
-            after.append(rate(args.after, bench, scene, case, args.seconds))
+            before.append(rate(args.before, args.before_root.resolve(), bench, scene, case, args.seconds))
+            after.append(rate(args.after, ROOT, bench, scene, case, args.seconds))
         rows.append({
             "case": label, "unit": unit, "before": max(before), "after": max(after),
             "ratio": max(after) / max(before), "repeats": args.repeats,

@@ -1,8 +1,10 @@
-//! The physics steps to the bit as it did on the released rapier3d 0.36.1: the vendored crate's
+//! The physics steps to the bit as it does on the released rapier3d 0.36.1: the vendored crate's
 //! multibody patch (vendor/rapier3d.patch) is meant to be faster only. The digests below were
-//! printed by `cargo run --release --example physics_digest -- --episodes 5` and
-//! `-- --arm-moving 2000` on the build before the patch (and equal it after); a change to the
-//! physics, meant or not, changes them.
+//! printed by `cargo run --release --example physics_digest -- SCENE --episodes 5` and
+//! `-- scenes/3x1.toml --arm-moving 2000`, the same from a build on the released crate (the
+//! root `Cargo.toml` without its `[patch.crates-io]`) and from the patched one; a change to the
+//! physics or the motion, meant or not, changes them (the random episodes' digests last changed
+//! with the faster motion timing: see the guide's physics chapter).
 
 use std::path::Path;
 
@@ -15,9 +17,9 @@ fn load(scene: &str) -> scene_file::LoadedScene {
 #[test]
 fn random_episodes_step_the_physics_of_the_released_rapier() {
     for (scene, actions, failures, steps, expected) in [
-        ("scenes/3x1.toml", 85, 4, 8548, "1496450e74451f90"),
-        ("scenes/2x2.toml", 99, 2, 7134, "c6d31d6045668fea"),
-        ("scenes/panda-2x2.toml", 99, 2, 7150, "7e88fcc3bf671e10"),
+        ("scenes/3x1.toml", 85, 4, 3784, "74ac9afae2c6c5a1"),
+        ("scenes/2x2.toml", 99, 2, 3128, "79c525b250a5871c"),
+        ("scenes/panda-2x2.toml", 99, 2, 4262, "8c1ec93e21b2f8e8"),
     ] {
         let run = digest::random_episodes(&load(scene), 5).expect("the run");
         assert_eq!(

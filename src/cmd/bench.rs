@@ -281,6 +281,9 @@ struct PrimitivesReport {
     episodes: usize,
     seconds: f64,
     actions_per_second: f64,
+    /// Mean simulated time an action takes, s: the physics steps behind the speed (the same on
+    /// every machine for the same number of actions).
+    simulated_seconds_per_action: f64,
     /// Wall time of building worlds at resets, included in `seconds`.
     reset_seconds: f64,
     per_action: Vec<PrimitiveCase>,
@@ -306,7 +309,8 @@ fn primitives(args: &BenchArgs) -> Result<()> {
         .map_err(|e| anyhow::anyhow!("scene {}: {e}", loaded.source))?;
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0);
     let mut samples: std::collections::BTreeMap<&str, (Vec<f64>, Vec<f64>)> = Default::default();
-    let (mut actions, mut episodes, mut reset_seconds) = (0usize, 0usize, 0.0);
+    let (mut actions, mut episodes, mut reset_seconds, mut simulated_total) =
+        (0usize, 0usize, 0.0, 0.0);
     let started = Instant::now();
     while started.elapsed().as_secs_f64() < args.seconds {
         let reset_started = Instant::now();
@@ -320,6 +324,7 @@ fn primitives(args: &BenchArgs) -> Result<()> {
             let wall = step_started.elapsed().as_secs_f64();
             actions += 1;
             let simulated = env.last_primitive().map_or(0.0, |p| p.seconds);
+            simulated_total += simulated;
             let entry = samples.entry(action.name()).or_default();
             entry.0.push(simulated);
             entry.1.push(wall);
@@ -338,6 +343,7 @@ fn primitives(args: &BenchArgs) -> Result<()> {
         episodes,
         seconds,
         actions_per_second: actions as f64 / seconds,
+        simulated_seconds_per_action: simulated_total / actions.max(1) as f64,
         reset_seconds,
         per_action: samples
             .into_iter()
@@ -353,9 +359,10 @@ fn primitives(args: &BenchArgs) -> Result<()> {
         outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         outln!(
-            "{}: {:.0} grid actions/s ({} actions, {} episodes, {:.2} s, of which {:.2} s building worlds at resets)",
+            "{}: {:.0} grid actions/s, {:.3} simulated s each ({} actions, {} episodes, {:.2} s, of which {:.2} s building worlds at resets)",
             report.scene,
             report.actions_per_second,
+            report.simulated_seconds_per_action,
             report.actions,
             report.episodes,
             report.seconds,

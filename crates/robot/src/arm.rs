@@ -117,6 +117,12 @@ impl ArmKinematics {
         Ok(self.to_physics_order(&q))
     }
 
+    /// The arm's first ready pose (physics order), if its solver has one.
+    pub fn ready_pose(&self) -> Option<Vec<f64>> {
+        let ready = self.kinematics.solver().ready_poses.first()?;
+        Some(self.to_physics_order(ready))
+    }
+
     /// The lowest joint origin above the base at joints `q` (physics order), leaving out the
     /// wrist's last `wrist` joints, which sit near the tool by design.
     pub fn lowest_joint(&self, q: &[f64], wrist: usize) -> f64 {

@@ -110,9 +110,15 @@ impl<'a> Mover<'a> {
     }
 
     /// Follows `knots` (joints at times from now, seconds), linearly between them at the control
-    /// rate. A guarded move stops where it is when the tool lags its command by more than
-    /// [`RobotConfig::blocked_lag`].
-    fn follow(&mut self, knots: &[(f64, Vec<f64>)], guard: bool) -> Result<MoveEnd, MotionError> {
+    /// rate. A guarded move stops where it is when blocked: from the start by the held object's
+    /// contact force, from `lag_from` (seconds) on also by the tool's lag, which a fast move
+    /// through free space builds up without touching anything.
+    fn follow(
+        &mut self,
+        knots: &[(f64, Vec<f64>)],
+        guard: bool,
+        lag_from: f64,
+    ) -> Result<MoveEnd, MotionError> {
         let dt = 1.0 / self.config.control_rate;
         let total = knots.last().map_or(0.0, |k| k.0);
         let (mut t, mut segment) = (dt, 0usize);
@@ -137,7 +143,7 @@ impl<'a> Mover<'a> {
             if self.world.breakage().is_some() {
                 return Ok(self.stop(MoveEnd::Broken));
             }
-            if guard && self.blocked() {
+            if guard && self.blocked(t >= lag_from) {
                 return Ok(self.stop(MoveEnd::Blocked));
             }
             if self.out_of_time() {
@@ -148,13 +154,15 @@ impl<'a> Mover<'a> {
         Ok(MoveEnd::Arrived)
     }
 
-    /// Whether the arm meets resistance: the tool lags its command by more than
-    /// [`RobotConfig::blocked_lag`], or the held object is pressed against something harder
-    /// than [`RobotConfig::blocked_force`] (a wrist force sensor's reading).
-    fn blocked(&self) -> bool {
-        let lag = (self.world.tool_pose().translation - self.commanded_tool()).length();
+    /// Whether the arm meets resistance: the held object is pressed against something harder
+    /// than [`RobotConfig::blocked_force`] (a wrist force sensor's reading), or, where `lag`
+    /// is watched, the tool lags its command by more than [`RobotConfig::blocked_lag`].
+    fn blocked(&self, lag: bool) -> bool {
         let force = self.world.held_contact_force().unwrap_or(0.0);
-        lag > self.config.blocked_lag || force > self.config.blocked_force
+        let lagging = lag
+            && (self.world.tool_pose().translation - self.commanded_tool()).length()
+                > self.config.blocked_lag;
+        force > self.config.blocked_force || lagging
     }
 
     /// Holds the arm where it is now.
@@ -181,11 +189,16 @@ impl<'a> Mover<'a> {
 
     /// Waits until the tool is at its commanded point and has come to rest.
     fn settle(&mut self) -> Result<MoveEnd, MotionError> {
+        self.wait_until_at(true)
+    }
+
+    /// Waits until the tool is at its commanded point and, `at_rest`, has come to rest.
+    fn wait_until_at(&mut self, at_rest: bool) -> Result<MoveEnd, MotionError> {
         let goal = self.commanded_tool();
         loop {
             let at = self.world.tool_pose().translation;
             let arrived = (at - goal).length() <= self.config.waypoint_tolerance
-                && self.world.tool_velocity().length() <= self.config.settle_speed;
+                && (!at_rest || self.world.tool_velocity().length() <= self.config.settle_speed);
             if arrived {
                 return Ok(MoveEnd::Arrived);
             }
@@ -253,7 +266,7 @@ impl<'a> Mover<'a> {
                 )
             })
             .collect();
-        match self.follow(&knots, false)? {
+        match self.follow(&knots, false, 0.0)? {
             MoveEnd::Arrived => self.settle(),
             other => Ok(other),
         }
@@ -279,7 +292,7 @@ impl<'a> Mover<'a> {
         guard: bool,
     ) -> Result<MoveEnd, MotionError> {
         match self.pass_straight(position, speed, guard)? {
-            MoveEnd::Arrived => self.settle(),
+            MoveEnd::Arrived => self.wait_until_at(false),
             other => Ok(other),
         }
     }
@@ -292,38 +305,65 @@ impl<'a> Mover<'a> {
         speed: Real,
         guard: bool,
     ) -> Result<MoveEnd, MotionError> {
-        let key = LineCache::key(&self.command, position, speed, self.yaw);
+        self.pass_line(position, Pace::even(speed), guard)
+    }
+
+    /// Moves the tool through `points` in straight lines at most at `speed`, from rest to rest,
+    /// slowing at each corner only to the speed it can turn at (the wiping loop). Does not settle.
+    pub fn pass_through(&mut self, points: &[Vector], speed: Real) -> Result<MoveEnd, MotionError> {
+        let accel = self.config.tool_acceleration;
+        let turn = accel * (1.0 / self.config.control_rate) as Real;
+        let at = corner_speeds(self.commanded_tool(), points, speed, turn, accel);
+        for (i, &point) in points.iter().enumerate() {
+            let end = self.pass_line(point, Pace::through(speed, at[i], at[i + 1]), false)?;
+            if end != MoveEnd::Arrived {
+                return Ok(end);
+            }
+        }
+        Ok(MoveEnd::Arrived)
+    }
+
+    /// Follows the straight line to `position` at `pace`, the knots from the cache when this
+    /// very move was worked out before.
+    fn pass_line(
+        &mut self,
+        position: Vector,
+        pace: Pace,
+        guard: bool,
+    ) -> Result<MoveEnd, MotionError> {
+        let key = LineCache::key(&self.command, position, pace.key(), self.yaw);
         let knots = match self.arm.lines().get(&key) {
             Some(knots) => knots,
             None => {
-                let knots = Arc::new(self.straight_knots(position, speed)?);
+                let knots = Arc::new(self.straight_knots(position, pace)?);
                 self.arm.lines().insert(key, knots.clone());
                 knots
             }
         };
-        self.follow(&knots, guard)
+        self.follow(&knots.knots, guard, knots.slow_from)
     }
 
-    /// The knots of a straight move from the commanded tool point to `position` at `speed`.
-    fn straight_knots(&self, position: Vector, speed: Real) -> Result<Knots, MotionError> {
+    /// The knots of a straight move from the commanded tool point to `position` at `pace`.
+    fn straight_knots(&self, position: Vector, pace: Pace) -> Result<Knots, MotionError> {
         let start = self.commanded_tool();
         let length = (position - start).length();
         // Inverse kinematics every 5 mm along the line, each seeded from the last.
         let pieces = (length / 0.005).ceil().max(1.0) as usize;
         let piece = length as f64 / pieces as f64;
-        // A trapezoidal speed profile along the line, from rest to rest: accelerate, cruise at
-        // `speed`, brake, within the tool acceleration limit.
-        let accel = self.config.tool_acceleration as f64;
-        let profile = |s: f64| -> f64 {
-            let ramp = (2.0 * accel * s.min(length as f64 - s).max(0.0)).sqrt();
-            ramp.min(speed as f64).max(1e-3)
-        };
+        let profile = pace.profile(length as f64, self.config.tool_acceleration as f64);
+        let slow_start = length as f64 - pace.watched_distance(length as f64);
         let mut seed = self.command.clone();
         let mut knots = Vec::with_capacity(pieces);
-        let mut t = 0.0;
+        let (mut t, mut slow_from) = (0.0, 0.0);
         for k in 1..=pieces {
+            if (k as f64 - 1.0) * piece < slow_start {
+                slow_from = t;
+            }
             let point = start + (position - start) * (k as Real / pieces as Real);
-            let q = self.solve(point, &seed)?;
+            let mut q = self.solve(point, &seed)?;
+            if k == pieces {
+                q = self.canonical_end(position, q)?;
+            }
             // The profile's time for this piece, longer where a joint would pass its speed limit.
             let joint_step = q
                 .iter()
@@ -335,22 +375,217 @@ impl<'a> Mover<'a> {
             knots.push((t, q.clone()));
             seed = q;
         }
-        Ok(knots)
+        Ok(Knots { knots, slow_from })
     }
 
-    /// Moves in a straight line at travel speed, then covers the last `approach_distance`
-    /// at contact speed.
+    /// The joints a move to `position` ends on: `seeded` (solved along the line), or the
+    /// solution from the ready pose when it is the same one within a hundredth of a radian per
+    /// joint. Every move to a point then ends on the same joints, whatever it started from (a
+    /// blocked move stops anywhere), and the moves after it are found in the line cache.
+    fn canonical_end(&self, position: Vector, seeded: Vec<f64>) -> Result<Vec<f64>, MotionError> {
+        let Some(ready) = self.arm.ready_pose() else {
+            return Ok(seeded);
+        };
+        let canonical = self
+            .arm
+            .lines()
+            .end(position, self.yaw, || self.solve(position, &ready));
+        Ok(match canonical {
+            Ok(q) if q.iter().zip(&seeded).all(|(a, b)| (a - b).abs() < 0.01) => q,
+            _ => seeded,
+        })
+    }
+
+    /// Moves in a straight line to `position`, covering its last `approach_distance` at contact
+    /// speed: one move that brakes from travel speed into the slow stretch without stopping
+    /// there, then settles.
     pub fn approach(&mut self, position: Vector, guard: bool) -> Result<MoveEnd, MotionError> {
-        let start = self.commanded_tool();
-        let offset = position - start;
-        let slow = self.config.approach_distance.min(offset.length());
-        if offset.length() > slow {
-            let near = position - offset.normalize() * slow;
-            let end = self.move_straight(near, self.config.travel_speed, guard)?;
-            if end != MoveEnd::Arrived {
-                return Ok(end);
-            }
+        let pace = Pace::finishing(
+            self.config.travel_speed,
+            self.config.contact_speed,
+            self.config.approach_distance,
+        );
+        match self.pass_line(position, pace, guard)? {
+            MoveEnd::Arrived => self.wait_until_at(false),
+            other => Ok(other),
         }
-        self.move_straight(position, self.config.contact_speed, guard)
+    }
+}
+
+/// How fast a straight move goes along its line, within the tool acceleration limit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Pace {
+    /// The top speed, m/s.
+    speed: Real,
+    /// The speeds at the line's start and end, m/s (0: from rest, to rest).
+    from: Real,
+    to: Real,
+    /// At most `slow` over the last `stretch` m: braked into the slow stretch, not stopped
+    /// before it.
+    slow: Real,
+    stretch: Real,
+}
+
+impl Pace {
+    /// At most `speed` the whole way, from rest to rest.
+    fn even(speed: Real) -> Pace {
+        Pace::through(speed, 0.0, 0.0)
+    }
+
+    /// At most `speed`, entering at `from` and leaving at `to`.
+    fn through(speed: Real, from: Real, to: Real) -> Pace {
+        Pace {
+            speed,
+            from,
+            to,
+            slow: speed,
+            stretch: 0.0,
+        }
+    }
+
+    /// From rest to rest at most `speed`, and at most `slow` over the last `stretch`.
+    fn finishing(speed: Real, slow: Real, stretch: Real) -> Pace {
+        Pace {
+            slow,
+            stretch,
+            ..Pace::even(speed)
+        }
+    }
+
+    /// What tells one pace from another in the line cache.
+    fn key(self) -> [Real; 5] {
+        [self.speed, self.from, self.to, self.slow, self.stretch]
+    }
+
+    /// How long the stretch is where a guarded move watches the tool's lag on a line of
+    /// `length`, m: the slow stretch, or the whole line when the pace has none.
+    fn watched_distance(self, length: f64) -> f64 {
+        if self.stretch > 0.0 {
+            (self.stretch as f64).min(length)
+        } else {
+            length
+        }
+    }
+
+    /// The speed limit at each distance `s` along a line of `length` (m/s; never quite zero, so
+    /// that every piece takes a finite time).
+    fn profile(self, length: f64, accel: f64) -> impl Fn(f64) -> f64 {
+        let (speed, from, to, slow) = (
+            self.speed as f64,
+            self.from as f64,
+            self.to as f64,
+            self.slow as f64,
+        );
+        let stretch = (self.stretch as f64).min(length);
+        move |s: f64| -> f64 {
+            // Up from the start's speed, down to the end's.
+            let ramp = (from * from + 2.0 * accel * s.max(0.0))
+                .sqrt()
+                .min((to * to + 2.0 * accel * (length - s).max(0.0)).sqrt());
+            // Down to `slow` where the slow stretch begins, and within it.
+            let into_slow = (slow * slow + 2.0 * accel * (length - stretch - s).max(0.0)).sqrt();
+            ramp.min(speed).min(into_slow).max(1e-3)
+        }
+    }
+}
+
+/// The speeds at the points of a polyline `start, points…` travelled at most at `speed` from
+/// rest to rest: at each corner, the speed whose change of direction fits one control tick
+/// (`turn`, m/s, the tool acceleration times the control period), and no more than the
+/// acceleration limit lets the tool reach or brake from over each line.
+fn corner_speeds(
+    start: Vector,
+    points: &[Vector],
+    speed: Real,
+    turn: Real,
+    accel: Real,
+) -> Vec<Real> {
+    let mut at = Vec::with_capacity(points.len() + 1);
+    at.push(0.0);
+    let lines: Vec<Vector> = std::iter::once(start)
+        .chain(points.iter().copied())
+        .collect::<Vec<_>>()
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .collect();
+    for pair in lines.windows(2) {
+        let change = (pair[1].normalize_or_zero() - pair[0].normalize_or_zero()).length();
+        at.push(if change > 0.0 {
+            (turn / change).min(speed)
+        } else {
+            speed
+        });
+    }
+    at.push(0.0);
+    // What the acceleration limit allows over each line, forwards then backwards.
+    for i in 0..lines.len() {
+        let reach = (at[i] * at[i] + 2.0 * accel * lines[i].length()).sqrt();
+        at[i + 1] = at[i + 1].min(reach);
+    }
+    for i in (0..lines.len()).rev() {
+        let reach = (at[i + 1] * at[i + 1] + 2.0 * accel * lines[i].length()).sqrt();
+        at[i] = at[i].min(reach);
+    }
+    at
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_finishing_pace_brakes_into_its_slow_stretch() {
+        // 0.2 m at up to 1 m/s and 10 m/s², the last 0.01 m at 0.2 m/s.
+        let profile = Pace::finishing(1.0, 0.2, 0.01).profile(0.2, 10.0);
+        // From rest: √(2·10·0.002) = 0.2 m/s after 2 mm.
+        assert!((profile(0.002) - 0.2).abs() < 1e-9);
+        // Cruising in the middle.
+        assert_eq!(profile(0.1), 1.0);
+        // 4 mm before the slow stretch: √(0.2² + 2·10·0.004) = √0.12.
+        assert!((profile(0.186) - 0.12f64.sqrt()).abs() < 1e-9);
+        // Within the stretch, the contact speed, down to rest at the end.
+        assert!((profile(0.195) - 0.2).abs() < 1e-9);
+        assert!((profile(0.1995) - (2.0f64 * 10.0 * 0.0005).sqrt()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_even_pace_goes_from_rest_to_rest() {
+        let profile = Pace::even(1.0).profile(0.1, 10.0);
+        assert!((profile(0.01) - 0.2f64.sqrt()).abs() < 1e-9);
+        assert_eq!(profile(0.05), 1.0);
+        assert!((profile(0.09) - 0.2f64.sqrt()).abs() < 1e-9);
+        // Never quite zero, so a piece takes a finite time.
+        assert_eq!(profile(0.1), 1e-3);
+    }
+
+    #[test]
+    fn a_polyline_turns_its_corners_at_the_speed_one_tick_allows() {
+        // Right angles: |u₁ − u₀| = √2, so 0.2/√2; then a reversal, |u₁ − u₀| = 2; rest at
+        // both ends.
+        let start = Vector::ZERO;
+        let points = [
+            Vector::new(0.1, 0.0, 0.0),
+            Vector::new(0.1, 0.1, 0.0),
+            Vector::new(0.1, 0.0, 0.0),
+        ];
+        let at = corner_speeds(start, &points, 0.8, 0.2, 25.0);
+        assert_eq!(at.len(), 4);
+        assert_eq!((at[0], at[3]), (0.0, 0.0));
+        assert!((at[1] - 0.2 / 2f32.sqrt()).abs() < 1e-6);
+        assert!((at[2] - 0.1).abs() < 1e-6);
+        // A line too short to brake from the corner speed to rest caps the corner: 1 mm at
+        // 25 m/s² allows √(2·25·0.001) ≈ 0.224 m/s, under the top speed of a straight pass.
+        let short = corner_speeds(
+            start,
+            &[
+                Vector::new(0.1, 0.0, 0.0),
+                Vector::new(0.2, 0.0, 0.0),
+                Vector::new(0.201, 0.0, 0.0),
+            ],
+            0.8,
+            0.2,
+            25.0,
+        );
+        assert!((short[2] - (2.0f32 * 25.0 * 0.001).sqrt()).abs() < 1e-6);
     }
 }

@@ -170,11 +170,13 @@ fn run(
                 None => sponge.size[2] - config.wipe_press + config.bare_wipe_clearance,
                 // Where the held sponge actually hangs below the tool point: the suction holds it
                 // at whatever gap the pick left, which the solver's stepping shifts by a few mm.
+                // Read to a tenth of a millimetre, so that the wipes of one hold are the same
+                // moves (and found in the line cache).
                 Some(Object::Sponge) => {
                     let tool = mover.world.tool_pose().translation.z;
                     let underside = mover.world.object_pose(Object::Sponge).translation.z
                         - sponge.size[2] / 2.0;
-                    tool - underside - config.wipe_press
+                    ((tool - underside) * 1e4).round() / 1e4 - config.wipe_press
                 }
                 // A held cup is driven down as deep as a sponge would be: the rule breaks it.
                 Some(Object::Cup) => sponge.size[2] - config.wipe_press,
@@ -184,11 +186,9 @@ fn run(
             if end == MoveEnd::Broken {
                 return Ok(end);
             }
-            for offset in wipe_loop(mover.world, &sponge.size) {
-                let end = mover.pass_straight(center + offset, config.wipe_speed, false)?;
-                if end == MoveEnd::Broken {
-                    return Ok(end);
-                }
+            let corners = wipe_loop(mover.world, &sponge.size).map(|offset| center + offset);
+            if mover.pass_through(&corners, config.wipe_speed)? == MoveEnd::Broken {
+                return Ok(MoveEnd::Broken);
             }
             mover.move_straight(
                 above_cell(mover.world, cell, hover),
