@@ -535,17 +535,17 @@ mod tests {
 
     #[test]
     fn a_finishing_pace_brakes_into_its_slow_stretch() {
-        // 0.2 m at up to 1 m/s and 10 m/s², the last 0.01 m at 0.2 m/s.
+        // (The pace is in f32, so within 1e-6.) 0.2 m at up to 1 m/s and 10 m/s², the last 0.01 m at 0.2 m/s.
         let profile = Pace::finishing(1.0, 0.2, 0.01).profile(0.2, 10.0);
         // From rest: √(2·10·0.002) = 0.2 m/s after 2 mm.
-        assert!((profile(0.002) - 0.2).abs() < 1e-9);
+        assert!((profile(0.002) - 0.2).abs() < 1e-6);
         // Cruising in the middle.
         assert_eq!(profile(0.1), 1.0);
         // 4 mm before the slow stretch: √(0.2² + 2·10·0.004) = √0.12.
-        assert!((profile(0.186) - 0.12f64.sqrt()).abs() < 1e-9);
+        assert!((profile(0.186) - 0.12f64.sqrt()).abs() < 1e-6);
         // Within the stretch, the contact speed, down to rest at the end.
-        assert!((profile(0.195) - 0.2).abs() < 1e-9);
-        assert!((profile(0.1995) - (2.0f64 * 10.0 * 0.0005).sqrt()).abs() < 1e-9);
+        assert!((profile(0.195) - 0.2).abs() < 1e-6);
+        assert!((profile(0.1995) - (2.0f64 * 10.0 * 0.0005).sqrt()).abs() < 1e-6);
     }
 
     #[test]
