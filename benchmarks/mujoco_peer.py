@@ -5,8 +5,8 @@
 
 The scene is the shipped arm's in MuJoCo's terms: six hinge joints with the same link lengths,
 masses and collision shapes (capsules and cylinders), position actuators, a fixed base; a table
-box, a cup (cylinder) and a sponge (box) resting on it; time step 1/240 and MuJoCo's default
-solver. The arm follows the targets `tabletop bench physics` gives its "arm moving" case
+box, a cup (cylinder) and a sponge (box) resting on it; tabletop's time step (its bench reports
+it: 1/180 by default, 1/240 before) and MuJoCo's default solver. The arm follows the targets `tabletop bench physics` gives its "arm moving" case
 (ready pose + 0.3 sin(pi t) on every joint), fed per step through `mujoco.rollout`, so that no
 Python runs between steps. Both are run here, interleaved (three times each by default, the best of each kept), on one
 thread each, and the ratio is printed.
@@ -24,7 +24,6 @@ from pathlib import Path
 import numpy as np
 
 READY = [0.0, 0.286065, 1.846446, 1.009082, 0.0, 0.0]
-DT = 1.0 / 240.0
 
 # (name, parent offset z, axis, geom: (type, size, pos z), mass)
 LINKS = [
@@ -37,7 +36,7 @@ LINKS = [
 ]
 
 
-def scene_xml() -> str:
+def scene_xml(dt: float) -> str:
     body = ""
     for name, z, axis, (kind, size, gz), mass in reversed(LINKS):
         body = (
@@ -51,7 +50,7 @@ def scene_xml() -> str:
     )
     return f"""
 <mujoco model="tabletop peer">
-  <option timestep="{DT}" gravity="0 0 -9.81"/>
+  <option timestep="{dt}" gravity="0 0 -9.81"/>
   <worldbody>
     <geom name="table" type="box" size="0.24 0.24 0.025" pos="0.45 0 -0.025" friction="0.6"/>
     <body name="base" pos="0 0 0">
@@ -66,16 +65,16 @@ def scene_xml() -> str:
 """
 
 
-def mujoco_rate(seconds: float) -> dict:
+def mujoco_rate(seconds: float, dt: float) -> dict:
     import mujoco
     from mujoco import rollout
 
-    model = mujoco.MjModel.from_xml_string(scene_xml())
+    model = mujoco.MjModel.from_xml_string(scene_xml(dt))
     data = mujoco.MjData(model)
     data.qpos[:6] = READY
     mujoco.mj_forward(model, data)
     chunk = 2400
-    t = np.arange(chunk) * DT
+    t = np.arange(chunk) * dt
     controls = np.asarray(READY)[None, :] + 0.3 * np.sin(np.pi * t)[:, None]
     state_size = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     state = np.empty(state_size)
@@ -85,7 +84,10 @@ def mujoco_rate(seconds: float) -> dict:
         states, _ = rollout.rollout(model, data, state, controls[None])
         steps += chunk
     elapsed = time.perf_counter() - start
-    return {"steps": steps, "seconds": elapsed, "steps_per_second": steps / elapsed, "version": mujoco.__version__}
+    return {
+        "steps": steps, "seconds": elapsed, "steps_per_second": steps / elapsed,
+        "version": mujoco.__version__, "time_step": dt,
+    }
 
 
 def tabletop_rate(binary: str, seconds: float) -> dict:
@@ -93,8 +95,9 @@ def tabletop_rate(binary: str, seconds: float) -> dict:
         [binary, "bench", "physics", "--seconds", str(seconds), "--json"],
         check=True, capture_output=True, text=True,
     ).stdout
-    cases = {c["case"]: c for c in json.loads(out)["cases"]}
-    return cases["arm moving"]
+    report = json.loads(out)
+    cases = {c["case"]: c for c in report["cases"]}
+    return {**cases["arm moving"], "time_step": report["time_step"]}
 
 
 def main() -> None:
@@ -108,7 +111,9 @@ def main() -> None:
     parser.add_argument("--label", default="tabletop", help="what the JSON calls this build")
     args = parser.parse_args()
     # Interleaved, best of each: the machine's drift falls on both alike.
-    runs = [(tabletop_rate(args.tabletop, args.seconds), mujoco_rate(args.seconds)) for _ in range(args.repeats)]
+    # MuJoCo steps at the time step tabletop's bench reports, so a step is the same span of time.
+    dt = tabletop_rate(args.tabletop, 0.1)["time_step"]
+    runs = [(tabletop_rate(args.tabletop, args.seconds), mujoco_rate(args.seconds, dt)) for _ in range(args.repeats)]
     ours = max((r[0] for r in runs), key=lambda c: c["steps_per_second"])
     peer = max((r[1] for r in runs), key=lambda c: c["steps_per_second"])
     result = {

@@ -3,8 +3,8 @@
 //! printed by `cargo run --release --example physics_digest -- SCENE --episodes 5` and
 //! `-- scenes/3x1.toml --arm-moving 2000`, the same from a build on the released crate (the
 //! root `Cargo.toml` without its `[patch.crates-io]`) and from the patched one; a change to the
-//! physics or the motion, meant or not, changes them (the random episodes' digests last changed
-//! with the faster motion timing: see the guide's physics chapter).
+//! physics or the motion, meant or not, changes them (they last changed with the faster
+//! primitives and the 1/180 s time step: see the guide's physics chapter).
 
 use std::path::Path;
 
@@ -17,9 +17,9 @@ fn load(scene: &str) -> scene_file::LoadedScene {
 #[test]
 fn random_episodes_step_the_physics_of_the_released_rapier() {
     for (scene, actions, failures, steps, expected) in [
-        ("scenes/3x1.toml", 85, 4, 3784, "74ac9afae2c6c5a1"),
-        ("scenes/2x2.toml", 99, 2, 3128, "79c525b250a5871c"),
-        ("scenes/panda-2x2.toml", 99, 2, 4262, "8c1ec93e21b2f8e8"),
+        ("scenes/3x1.toml", 85, 4, 2888, "979f5c68b85066a3"),
+        ("scenes/2x2.toml", 99, 2, 2368, "b4e8dbebb68b7a7e"),
+        ("scenes/panda-2x2.toml", 99, 2, 3206, "9014ffeed1cfe0e6"),
     ] {
         let run = digest::random_episodes(&load(scene), 5).expect("the run");
         assert_eq!(
@@ -38,7 +38,7 @@ fn random_episodes_step_the_physics_of_the_released_rapier() {
 #[test]
 fn the_moving_arm_steps_the_physics_of_the_released_rapier() {
     let run = digest::arm_moving(&load("scenes/3x1.toml"), 2000).expect("the run");
-    assert_eq!(run.digest, "50bafa2cf26295be");
+    assert_eq!(run.digest, "b92a7d552f7fa0f3");
 }
 
 /// A scene named by a relative path steps the same world as by its absolute one (the Panda's

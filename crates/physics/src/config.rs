@@ -11,7 +11,8 @@ use crate::variation_config::VariationConfig;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PhysicsConfig {
-    /// Seconds per physics step (default 1/240).
+    /// Seconds per physics step (default 1/180: the rules' outcomes are the same as at 1/240, in
+    /// three quarters of the steps).
     pub time_step: f32,
     /// Gravity along world z, m/s² (default −9.81).
     pub gravity: f32,
@@ -38,7 +39,7 @@ pub struct PhysicsConfig {
 impl Default for PhysicsConfig {
     fn default() -> Self {
         PhysicsConfig {
-            time_step: 1.0 / 240.0,
+            time_step: 1.0 / 180.0,
             gravity: -9.81,
             solver_iterations: 1,
             table: TableConfig::default(),

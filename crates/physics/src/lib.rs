@@ -6,10 +6,10 @@
 //! use tabletop_physics::{ArmModel, PhysicsConfig, World};
 //!
 //! // The shipped arm over a 3x1 table, the cup on cell 1 and the sponge on cell 0, stepped
-//! // for a tenth of a second at 240 Hz.
+//! // for a tenth of a second at the default 180 Hz.
 //! let model = ArmModel::builtin();
 //! let mut world = World::new(&PhysicsConfig::default(), 3, 1, &model, 1, 0)?;
-//! for _ in 0..24 {
+//! for _ in 0..18 {
 //!     world.step()?;
 //! }
 //! assert!((world.time() - 0.1).abs() < 1e-6);

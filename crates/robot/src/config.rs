@@ -37,7 +37,7 @@ pub struct RobotConfig {
     pub wipe_speed: f32,
     /// Distance above a contact height where a descent slows to the contact speed, m (default 0.02).
     pub approach_distance: f32,
-    /// Motor targets are updated at this rate, Hz (default 120).
+    /// Motor targets are updated at this rate, Hz (default 90: every second physics step).
     pub control_rate: f64,
     /// A waypoint is reached when the tool point is this close to it, m (default 0.003).
     pub waypoint_tolerance: f32,
@@ -71,7 +71,7 @@ impl Default for RobotConfig {
             contact_speed: 0.2,
             wipe_speed: 0.8,
             approach_distance: 0.01,
-            control_rate: 120.0,
+            control_rate: 90.0,
             waypoint_tolerance: 0.003,
             settle_speed: 0.02,
             primitive_timeout: 8.0,
