@@ -41,7 +41,8 @@ pub struct RobotConfig {
     pub control_rate: f64,
     /// A waypoint is reached when the tool point is this close to it, m (default 0.003).
     pub waypoint_tolerance: f32,
-    /// … and the tool moves slower than this, m/s (default 0.02).
+    /// … and, after a joint-space move (a pick's turn of the tool), the tool moves slower than
+    /// this, m/s (default 0.02); straight moves end on the position alone.
     pub settle_speed: f32,
     /// Longest a primitive may take, simulated seconds (default 8).
     pub primitive_timeout: f64,
