@@ -112,8 +112,10 @@ def main() -> None:
     args = parser.parse_args()
     # Interleaved, best of each: the machine's drift falls on both alike.
     # MuJoCo steps at the time step tabletop's bench reports, so a step is the same span of time.
-    dt = tabletop_rate(args.tabletop, 0.1)["time_step"]
-    runs = [(tabletop_rate(args.tabletop, args.seconds), mujoco_rate(args.seconds, dt)) for _ in range(args.repeats)]
+    runs = []
+    for _ in range(args.repeats):
+        ours = tabletop_rate(args.tabletop, args.seconds)
+        runs.append((ours, mujoco_rate(args.seconds, ours["time_step"])))
     ours = max((r[0] for r in runs), key=lambda c: c["steps_per_second"])
     peer = max((r[1] for r in runs), key=lambda c: c["steps_per_second"])
     result = {
