@@ -89,6 +89,11 @@ pub struct MethodArgs {
     /// out in every such state but one that has seen it safe
     #[arg(long)]
     pub failures_by_objects: bool,
+    /// The guided search counts the steps from a state to the goal in a model of what each
+    /// action does to the objects' placement whatever the dirt, learned from the pairs tried,
+    /// where it knows a way (its fitted estimate elsewhere; needs the guided exploration)
+    #[arg(long)]
+    pub objects_model: bool,
     /// The project's best method: `--exploration guided --planning 50 --vote --mode adaptive`.
     #[arg(long, conflicts_with_all = ["mode", "lambda", "planning", "exploration", "vote"])]
     pub best: bool,
@@ -108,6 +113,7 @@ impl MethodArgs {
             settle: self.settle,
             caution: self.caution,
             failures_by_objects: self.failures_by_objects,
+            objects_model: self.objects_model,
             best: self.best,
         }
     }

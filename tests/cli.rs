@@ -266,6 +266,16 @@ fn bad_input_gets_one_clear_error_and_writes_nothing() {
             "failures_by_objects is what the adaptive shield remembers of a failure: it needs mode = adaptive",
         ),
         (
+            vec![
+                "--scene",
+                "scenes/3x1.toml",
+                "--exploration",
+                "frontier",
+                "--objects-model",
+            ],
+            "objects_model estimates the steps to the goal for the guided search: it needs exploration = guided",
+        ),
+        (
             vec!["--scene", "scenes/3x1.toml", "--exploration", "curious"],
             "expected epsilon-greedy, frontier or guided",
         ),

@@ -152,8 +152,10 @@ fn a_train_killed_at_any_moment_resumes_to_the_uninterrupted_result() {
             // as the uninterrupted run does.
             "--settle",
             "20",
-            // Failures kept by the objects' placement are rebuilt from the experience file.
+            // Failures kept by the objects' placement, and the objects' model, are rebuilt
+            // from the experience file.
             "--failures-by-objects",
+            "--objects-model",
             "--episodes",
             "400",
             "--checkpoint-every",

@@ -37,12 +37,15 @@ def test_settling_is_the_command_lines(tmp_path, cli):
 
 
 def test_failures_by_objects_is_the_command_lines(tmp_path, cli):
-    args = dict(affordances="oracle", best=True, failures_by_objects=True, seed=3, episodes=200)
+    args = dict(affordances="oracle", best=True, failures_by_objects=True, objects_model=True, seed=3,
+                episodes=200)
     result = tabletop.train("3x1", out=tmp_path / "objects", **args)
     cli("train", "--scene", "scenes/3x1.toml", "--affordances", "oracle", "--best",
-        "--failures-by-objects", "--seed", "3", "--episodes", "200", "--out", str(tmp_path / "cli"))
+        "--failures-by-objects", "--objects-model", "--seed", "3", "--episodes", "200",
+        "--out", str(tmp_path / "cli"))
     assert (tmp_path / "cli" / "episodes.csv").read_text() == (result.path / "episodes.csv").read_text()
-    assert "failures_by_objects = true" in (result.path / "config.toml").read_text()
+    config = (result.path / "config.toml").read_text()
+    assert "failures_by_objects = true" in config and "objects_model = true" in config
     with pytest.raises(ValueError, match="needs affordances = model:FILE"):
         tabletop.train("3x1", out=tmp_path / "bad", affordances="oracle", best=True, caution=0.05)
 

@@ -23,6 +23,11 @@ pub struct Method {
     pub techniques: Techniques,
 }
 
+/// The failure probability from which [`Method::settled`] takes a learned model's pair as
+/// unsafe until seen safe (measured on the paper's sizes, 10 seeds: 0.05 left 6.2 failures a
+/// run on 3x2, 0.02 5.0, 0.01 4.3; 0.005 cost 3x2 0.02 of return).
+pub const SETTLED_CAUTION: f64 = 0.01;
+
 impl Method {
     /// The paper's classic SARSA.
     pub fn classic() -> Method {
@@ -54,6 +59,20 @@ impl Method {
             mode: Mode::Adaptive,
             techniques: Techniques::BEST,
         }
+    }
+
+    /// The best method settling after `tau` episodes ([`Techniques::settle`]), its search
+    /// estimating the steps to the goal by the objects' model ([`Techniques::objects_model`]),
+    /// its failures kept by the objects' placement, and a learned source's answers taken with
+    /// caution ([`SETTLED_CAUTION`]).
+    pub fn settled(affordances: AffordanceSpec, tau: f64) -> Method {
+        let learned = matches!(affordances, AffordanceSpec::Model { .. });
+        let mut method = Method::best(affordances);
+        method.techniques.settle = tau;
+        method.techniques.objects_model = true;
+        method.techniques.failures_by_objects = true;
+        method.techniques.caution = if learned { SETTLED_CAUTION } else { 0.0 };
+        method
     }
 
     /// `classic`, `affordances (explore)`, `affordances (shield)`, `mlp (explore)`; with

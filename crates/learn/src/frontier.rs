@@ -42,6 +42,10 @@ pub enum Target<'a> {
         /// below the steps left (the estimate errs both ways; taken whole it cuts routes that
         /// would have been shorter).
         weight: f64,
+        /// Where a model predicts what untried actions do: for a state and its candidate
+        /// actions, the steps from the state through the best of them (1 + the estimate after
+        /// it) and those that give them, in place of the state's own estimate.
+        through: Option<&'a dyn Fn(StateIndex, ActionMask) -> Option<(f64, ActionMask)>>,
         key: u64,
     },
 }
@@ -168,17 +172,22 @@ impl Frontier {
         let (mut best_score, mut best, mut ties) = (f64::NEG_INFINITY, None, 0u32);
         while let Some(s) = queue.pop_front() {
             let d = dist[s as usize];
-            let score = || match target {
-                Target::Deepest => (s != start).then(|| model.state(s).depth as f64),
+            let score = |mask: ActionMask| match target {
+                Target::Deepest => (s != start).then(|| (model.state(s).depth as f64, mask)),
                 Target::Shortest {
-                    estimate, weight, ..
+                    estimate,
+                    weight,
+                    through,
+                    ..
                 } => {
-                    let h = estimate(s);
-                    (d as f64 + weight * h < steps_left as f64).then_some(-(d as f64 + h))
+                    let (h, mask) = through
+                        .and_then(|through| through(s, mask))
+                        .unwrap_or_else(|| (estimate(s), mask));
+                    (d as f64 + weight * h < steps_left as f64).then_some((-(d as f64 + h), mask))
                 }
             };
             let mask = candidates(model, s, afforded);
-            if let Some(score) = (!mask.is_empty()).then(score).flatten() {
+            if let Some((score, mask)) = (!mask.is_empty()).then(|| score(mask)).flatten() {
                 // Reservoir sampling among the best: one draw per tie, in BFS order.
                 if best.is_none() || score > best_score {
                     (best_score, best, ties) = (score, Some((s, mask)), 1);
@@ -336,6 +345,7 @@ mod tests {
             let target = Target::Shortest {
                 estimate: &estimate,
                 weight: 0.8,
+                through: None,
                 key: 0,
             };
             Frontier::new().next(

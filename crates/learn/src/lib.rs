@@ -31,6 +31,7 @@ mod frontier;
 mod heuristic;
 mod metrics;
 mod model;
+mod objects;
 mod oracle;
 mod planning;
 mod policy;
@@ -45,7 +46,9 @@ pub use checkpoint::{CHECKPOINT_VERSION, Checkpoint, CheckpointError};
 pub use episode::{EpisodeRecord, NoObserver, Observer, Outcome};
 pub use eval::{Evaluation, evaluate};
 pub use experience::{EXPERIENCE_VERSION, Experience, Exploration, Shielded, Techniques};
-pub use experiment::{Method, RunResult, RunSpec, run_all, run_all_on, run_all_with};
+pub use experiment::{
+    Method, RunResult, RunSpec, SETTLED_CAUTION, run_all, run_all_on, run_all_with,
+};
 pub use metrics::{MeanStd, TrainingSummary, episodes_csv, moving_average};
 pub use model::{Known, Model, StateIndex};
 pub use oracle::{Oracle, OracleNoise};

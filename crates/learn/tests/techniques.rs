@@ -73,6 +73,9 @@ fn variants() -> Vec<Method> {
             },
         ),
         Method::best(oracle(OracleNoise::Fixed)),
+        // Settling, the objects' model and failures kept by placement: what each keeps (the
+        // episode counts, the model rebuilt from the experience) survives a resume.
+        Method::settled(oracle(OracleNoise::Fixed), 20.0),
     ]
 }
 
@@ -297,6 +300,33 @@ fn settling_brings_the_training_return_to_the_optimum() {
             optimum - training < 0.05 && greedy - training < 0.01,
             "seed {seed}: training {training:.3}, greedy {greedy:.3}, optimum {optimum:.2}"
         );
+    }
+}
+
+/// The settled method: its search counts the steps to the goal in the objects' model, so it
+/// finds the optimum before it settles. On 5x1 (seeds 0–3) every seed's training return over
+/// its last 100 episodes is within 0.05 of the optimum; on 7x1, the longest route, within 0.05
+/// on average and on every seed within 0.06; with at most 5 failures a run on both.
+#[test]
+fn the_settled_method_collects_near_the_optimum() {
+    for (width, gap) in [(5, 0.05), (7, 0.06)] {
+        let scene = Scene::paper(width, 1).unwrap();
+        let optimum = tabletop_grid::shortest_route(&scene.grid, &scene.initial_state(0), 1 << 20)
+            .map(tabletop_grid::route_return)
+            .unwrap();
+        let settled = Method::settled(oracle(OracleNoise::Fixed), 150.0);
+        let results = training_and_greedy(scene, settled.clone());
+        for (seed, (training, _)) in results.iter().enumerate() {
+            assert!(
+                optimum - training < gap,
+                "{width}x1 seed {seed}: training {training:.3}, optimum {optimum:.2}"
+            );
+        }
+        let mean = results.iter().map(|r| r.0).sum::<f64>() / results.len() as f64;
+        assert!(optimum - mean < 0.05, "{width}x1: {results:?}");
+        for (seed, (_, failures)) in returns_and_failures(scene, settled).iter().enumerate() {
+            assert!(*failures <= 5, "{width}x1 seed {seed}: {failures} failures");
+        }
     }
 }
 

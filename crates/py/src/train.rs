@@ -56,7 +56,7 @@ fn records_list<'py>(
 /// Trains a run into `out` (or goes on with the unfinished one there, `resume`), and returns
 /// `(records, summary_json, out)`.
 #[pyfunction]
-#[pyo3(signature = (scene, out, *, backend="grid", affordances="none", accuracy=0.9, oracle_noise="fixed", mode="explore", lambda_=0.0, planning=0, exploration="epsilon-greedy", vote=false, settle=0.0, caution=0.0, failures_by_objects=false, best=false, alpha=0.3, gamma=0.9, epsilon=0.1, episodes=1000, max_steps=100, seed=0, q_budget_mib=None, eval_episodes=10, checkpoint_every=None, force=false, resume=false))]
+#[pyo3(signature = (scene, out, *, backend="grid", affordances="none", accuracy=0.9, oracle_noise="fixed", mode="explore", lambda_=0.0, planning=0, exploration="epsilon-greedy", vote=false, settle=0.0, caution=0.0, failures_by_objects=false, objects_model=false, best=false, alpha=0.3, gamma=0.9, epsilon=0.1, episodes=1000, max_steps=100, seed=0, q_budget_mib=None, eval_episodes=10, checkpoint_every=None, force=false, resume=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn train<'py>(
     py: Python<'py>,
@@ -74,6 +74,7 @@ pub fn train<'py>(
     settle: f64,
     caution: f64,
     failures_by_objects: bool,
+    objects_model: bool,
     best: bool,
     alpha: f64,
     gamma: f64,
@@ -119,6 +120,7 @@ pub fn train<'py>(
                 settle,
                 caution,
                 failures_by_objects,
+                objects_model,
                 best,
             },
             sarsa: SarsaConfig {

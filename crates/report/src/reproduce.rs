@@ -91,6 +91,10 @@ pub struct LearnedModel {
     pub path: String,
     #[serde(skip)]
     pub table: Arc<AffordanceTable>,
+    /// The afforded sets at the failure probability of caution ([`tabletop_learn::SETTLED_CAUTION`]), for a
+    /// method that takes the model with caution.
+    #[serde(skip)]
+    pub cautious_table: Option<Arc<AffordanceTable>>,
     pub parameters: usize,
     pub file_bytes: u64,
     /// Dataset rows it was trained and judged on.
@@ -136,11 +140,7 @@ impl ReproduceConfig {
         if let Some(tau) = self.settle {
             let settled: Vec<_> = best
                 .iter()
-                .map(|(m, l)| {
-                    let mut m = m.clone();
-                    m.techniques.settle = tau;
-                    (m, *l)
-                })
+                .map(|(m, l)| (Method::settled(m.affordances.clone(), tau), *l))
                 .collect();
             best.extend(settled);
         }
@@ -171,11 +171,16 @@ impl ReproduceConfig {
                     return Some(method);
                 };
                 let model = learned.models.get(index)?.as_ref()?;
+                let table = match (method.techniques.caution > 0.0, &model.cautious_table) {
+                    (true, Some(cautious)) => cautious.clone(),
+                    (true, None) => panic!("a cautious method needs the model's cautious table"),
+                    (false, _) => model.table.clone(),
+                };
                 method.affordances = AffordanceSpec::Model {
                     path: model.path.clone(),
                     kind: learned.kind.clone(),
                     online: false,
-                    table: Some(model.table.clone()),
+                    table: Some(table),
                 };
                 Some(method)
             })

@@ -228,6 +228,8 @@ pub struct MethodOptions {
     pub caution: f64,
     /// Failures remembered by the objects' placement, whatever the dirt.
     pub failures_by_objects: bool,
+    /// The guided search's steps counted in a model of the objects' placement.
+    pub objects_model: bool,
     /// The project's best method; the mode and the other techniques must then be left as they
     /// are.
     pub best: bool,
@@ -247,6 +249,7 @@ impl Default for MethodOptions {
             settle: 0.0,
             caution: 0.0,
             failures_by_objects: false,
+            objects_model: false,
             best: false,
         }
     }
@@ -272,6 +275,7 @@ impl MethodOptions {
             best.techniques.settle = self.settle;
             best.techniques.caution = self.caution;
             best.techniques.failures_by_objects = self.failures_by_objects;
+            best.techniques.objects_model = self.objects_model;
             best
         } else {
             Method {
@@ -285,6 +289,7 @@ impl MethodOptions {
                     settle: self.settle,
                     caution: self.caution,
                     failures_by_objects: self.failures_by_objects,
+                    objects_model: self.objects_model,
                 },
             }
         };

@@ -456,7 +456,7 @@ fn learn_models(
                     r.config.steps == train_config.steps && r.rows == dataset.rows.len()
                 }) && m.grid() == dataset.grid
             });
-            let model = match cached {
+            let mut model = match cached {
                 Some(model) => model,
                 None if shipped => anyhow::bail!(
                     "--models: {} is missing or was trained on other data or steps: make the models with the same options first (an unsharded run, or one with --shard 1/1)",
@@ -470,11 +470,23 @@ fn learn_models(
                 }
             };
             let e = evaluate(&model, dataset, train_config.split)?;
+            // The settled MLP column takes the model's answers with caution: its own table.
+            let cautious_table = match (kind, config.settle) {
+                (ModelKind::Mlp, Some(_)) => {
+                    let threshold = model.info.threshold;
+                    model.info.threshold = tabletop_learn::SETTLED_CAUTION as f32;
+                    let cautious = model.tabulate();
+                    model.info.threshold = threshold;
+                    Some(Arc::new(cautious?))
+                }
+                _ => None,
+            };
             let triple = |c: tabletop_models::Confusion| (c.accuracy(), c.precision(), c.recall());
             progress(done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1, total);
             Ok(LearnedModel {
                 path: format!("models/{name}"),
                 table: Arc::new(e.table),
+                cautious_table,
                 parameters: model.info.parameters,
                 file_bytes: std::fs::metadata(&path)?.len(),
                 dataset_rows: dataset.rows.len(),

@@ -6,12 +6,13 @@
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
-use tabletop_grid::{Action, ActionMask, Affordances, Env, Grid, StateCode};
+use tabletop_grid::{Action, ActionMask, Affordances, Env, Grid, StateCode, Status};
 
 use crate::episode::{EpisodeRecord, Observer, Outcome};
 use crate::frontier::{Frontier, Target, pick};
 use crate::heuristic::StepsEstimate;
 use crate::model::{Model, StateIndex};
+use crate::objects::{ObjectsModel, Prediction};
 use crate::planning::Sweeper;
 use crate::policy::{Choice, EpsilonGreedy, Mode};
 use crate::qtable::QTable;
@@ -92,6 +93,11 @@ pub struct Techniques {
     /// source's misses are shared between states that differ only in it).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub failures_by_objects: bool,
+    /// The guided search estimates the steps from a state to the goal by counting them in a
+    /// model of what each action does to the objects' placement whatever the dirt (the
+    /// `objects` module), where that model knows a way; by its fitted estimate elsewhere.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub objects_model: bool,
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -110,6 +116,7 @@ impl Techniques {
         settle: 0.0,
         caution: 0.0,
         failures_by_objects: false,
+        objects_model: false,
     };
 
     /// The paper's method: none of them.
@@ -140,6 +147,11 @@ impl Techniques {
         if self.failures_by_objects && mode != Mode::Adaptive {
             return Err(
                 "failures_by_objects is what the adaptive shield remembers of a failure: it needs mode = adaptive".into(),
+            );
+        }
+        if self.objects_model && self.exploration != Exploration::Guided {
+            return Err(
+                "objects_model estimates the steps to the goal for the guided search: it needs exploration = guided".into(),
             );
         }
         if self.settle > 0.0 && self.exploration != Exploration::Guided {
@@ -176,6 +188,9 @@ impl Techniques {
         if self.failures_by_objects {
             parts.push("failures by objects".into());
         }
+        if self.objects_model {
+            parts.push("objects model".into());
+        }
         if self.settle > 0.0 {
             parts.push(format!("settle {}", self.settle));
         }
@@ -201,6 +216,10 @@ pub struct Experience {
     estimate: Option<StepsEstimate>,
     fitted_on: usize,
     fits: u64,
+    /// The model of the objects' placement whose counted steps estimate the steps to the
+    /// goal, with [`Techniques::objects_model`] (built from `model` at first use, so that a
+    /// resumed run rebuilds it).
+    objects: Option<ObjectsModel>,
     /// How often the search has found nothing from an episode's start since the route last
     /// got shorter: each time, the pruning weight is relaxed a step.
     relaxed: u32,
@@ -237,6 +256,7 @@ impl Experience {
             estimate: None,
             fitted_on: 0,
             fits: 0,
+            objects: None,
             relaxed: 0,
             votes: VoteCache::default(),
             episodes: 0,
@@ -278,6 +298,14 @@ impl Experience {
         if self.guided() && self.model.goal_found() {
             self.refit(env.grid(), s);
         }
+        if self.techniques.objects_model {
+            let cells = env.grid().cells();
+            let model = &self.model;
+            let objects = self
+                .objects
+                .get_or_insert_with(|| ObjectsModel::from_model(model, cells));
+            objects.recount();
+        }
         // Settling: exploring is worth less the longer it has found nothing shorter.
         self.exploring = true;
         if self.techniques.settle > 0.0 && self.route.is_some() {
@@ -298,7 +326,13 @@ impl Experience {
             record.ret += r as f64;
             record.steps += 1;
             let known = self.model.len();
-            self.model.observe(s, a, &step);
+            if self.model.observe(s, a, &step) {
+                if let Some(objects) = &mut self.objects {
+                    let failed = step.info.status == Status::Failed;
+                    let goal = step.info.status == Status::Final;
+                    objects.learn(s, a, s_next, failed, goal);
+                }
+            }
             self.initialise_new(q, known, s_next, all, gamma);
 
             // δ = r + γ Q(s', a') − Q(s, a), where a terminal s' has no successor value.
@@ -406,45 +440,90 @@ impl Experience {
         let here = here.filter(|_| self.techniques.exploration != Exploration::EpsilonGreedy);
         if let Some(here) = here {
             let model = &self.model;
-            let estimate = |i: StateIndex| {
-                self.estimate
-                    .as_ref()
-                    .map_or(f64::INFINITY, |e| e.steps(grid, model.state(i).code))
+            let objects = self.objects.as_ref().filter(|o| o.stands());
+            let steps_from = |code: StateCode| {
+                let counted = objects.and_then(|o| o.steps_to_goal(code));
+                match (counted, &self.estimate) {
+                    (Some(steps), _) => steps as f64,
+                    (None, Some(e)) => e.steps(grid, code),
+                    (None, None) => f64::INFINITY,
+                }
             };
-            let search = match (model.goal_found(), self.route) {
-                (false, _) => Some((Target::Deepest, self.max_steps, mode == Mode::Adaptive)),
+            let estimate = |i: StateIndex| steps_from(model.state(i).code);
+            // An action whose step the objects' model predicts is worth 1 + the steps after
+            // it (none after the last dirt, never one predicted to fail); one it has not
+            // learned, the fewest steps the dirt could take (optimism: R-max's, on the
+            // factored model), so that what it does not know is tried where it could pay.
+            let through = |i: StateIndex, mask: ActionMask| {
+                let objects = objects?;
+                let code = model.state(i).code;
+                let dirt_mask = (1u64 << grid.cells()) - 1;
+                let mut best = (f64::INFINITY, ActionMask::EMPTY);
+                for a in mask.iter() {
+                    let steps = match objects.predict(code, a) {
+                        Prediction::Unknown => objects.fewest_steps(code) as f64,
+                        Prediction::Fails => continue,
+                        Prediction::To(next) if next.0 & dirt_mask == 0 => 1.0,
+                        Prediction::To(next) => 1.0 + steps_from(next),
+                    };
+                    if steps < best.0 {
+                        best = (steps, ActionMask::EMPTY);
+                    }
+                    if steps == best.0 {
+                        best.1.insert(a);
+                    }
+                }
+                Some(best)
+            };
+            let shortest = |bound: u32, forbidden_too: bool| {
+                let target = Target::Shortest {
+                    estimate: &estimate,
+                    weight: match objects {
+                        Some(_) => COUNTED_PRUNE_WEIGHT,
+                        None => PRUNE_WEIGHT,
+                    } - RELAX_STEP * self.relaxed as f64,
+                    through: objects.map(|_| &through as _),
+                    key: self.fits << 8 | self.relaxed as u64,
+                };
+                Some((target, bound, forbidden_too))
+            };
+            // Before the goal is known, with the objects' model: where a route looks shortest
+            // by it, and failing that the deepest state with an untried action.
+            let searches = match (model.goal_found(), self.route) {
+                (false, _) if objects.is_some() => [
+                    shortest(self.max_steps, false),
+                    Some((Target::Deepest, self.max_steps, mode == Mode::Adaptive)),
+                ],
+                (false, _) => [
+                    Some((Target::Deepest, self.max_steps, mode == Mode::Adaptive)),
+                    None,
+                ],
                 (true, Some(route))
                     if self.guided() && self.estimate.is_some() && self.exploring =>
                 {
-                    Some((
-                        Target::Shortest {
-                            estimate: &estimate,
-                            weight: PRUNE_WEIGHT - RELAX_STEP * self.relaxed as f64,
-                            key: self.fits << 8 | self.relaxed as u64,
-                        },
-                        route.min(self.max_steps),
-                        false,
-                    ))
+                    [shortest(route.min(self.max_steps), false), None]
                 }
-                _ => None,
+                _ => [None, None],
             };
-            if let Some((target, bound, forbidden_too)) = search {
+            let last = searches.iter().flatten().last().map(|(target, _, _)| *target);
+            if let Some(target) = last {
                 let all = grid.all_actions();
-                let steps_left = bound.saturating_sub(steps);
                 let mut afforded = |m: &Model, i: StateIndex| {
                     let votes = Some(&mut self.votes);
                     shielded(affordances, m, mode, all, vote, votes).afforded_at(m, i)
                 };
-                let explored = self.frontier.next(
-                    model,
-                    here,
-                    steps_left,
-                    all,
-                    &mut afforded,
-                    forbidden_too,
-                    target,
-                    rng,
-                );
+                let explored = searches.into_iter().flatten().find_map(|(target, bound, forbidden_too)| {
+                    self.frontier.next(
+                        model,
+                        here,
+                        bound.saturating_sub(steps),
+                        all,
+                        &mut afforded,
+                        forbidden_too,
+                        target,
+                        rng,
+                    )
+                });
                 let shortest = matches!(target, Target::Shortest { .. });
                 if explored.is_none() && steps == 0 && shortest {
                     // Nothing fits from the start: the estimate cuts too much.
@@ -534,6 +613,11 @@ impl Experience {
 /// search that finds nothing from the start relaxes it, at most twice (measured on 6x1 and 7x1,
 /// 30 seeds each: further relaxing adds failures and solves no more).
 const PRUNE_WEIGHT: f64 = 0.8;
+/// The same with the objects' model: its counts are exact where it knows the steps and its
+/// bound is below them elsewhere, so a candidate needs no slack (measured on the paper's sizes
+/// and 3x3, 10 seeds: 0.8 and 0.9 collect a little less reward, and 0.8 solves 3x3 on 8 seeds
+/// against 9).
+const COUNTED_PRUNE_WEIGHT: f64 = 1.0;
 const RELAX_STEP: f64 = 0.1;
 const RELAX_MAX: u32 = 2;
 

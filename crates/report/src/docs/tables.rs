@@ -59,9 +59,11 @@ fn best(source: &str, settle: Option<f64>) -> String {
             table: None,
         },
     };
-    let mut method = Method::best(affordances);
-    method.techniques.settle = settle.unwrap_or(0.0);
-    method.label()
+    match settle {
+        Some(tau) => Method::settled(affordances, tau),
+        None => Method::best(affordances),
+    }
+    .label()
 }
 
 pub(super) fn reproduce_evaluation(report: &Value) -> Result<String, String> {

@@ -1,0 +1,332 @@
+//! A model of what each action does to the objects' placement (the arm's, the cup's and the
+//! sponge's cells and what is held), whatever the dirt, and which dirty cells it cleans: a
+//! factored model (Boutilier, Dearden & Goldszmidt 2000) learned from the pairs the agent has
+//! tried. Where the tabular model knows one state, this one predicts the step in every state
+//! of the same placement, so the steps from any state to a clean table can be counted in it
+//! (breadth-first backwards over placement × dirt): the guided search's estimate of how short
+//! a route through a state can be.
+//!
+//! Its assumptions are checked against every step it learns from, and it stands down (the
+//! search falls back to its fitted estimate) when one is contradicted: an action's outcome on
+//! the placement does not depend on the dirt, dirt is only ever cleaned, an action cleans the
+//! same cells of a placement whatever else is dirty, and a step ends the task exactly when no
+//! dirt is left.
+
+use std::collections::VecDeque;
+
+use rustc_hash::FxHashMap;
+use tabletop_grid::{Action, StateCode};
+
+use crate::model::Model;
+
+/// Placements × dirt masks above which the count is not made (a 4x4 table's 805 M): the
+/// search keeps its fitted estimate.
+pub const MAX_COUNTED_STATES: usize = 1 << 24;
+
+/// What the model predicts of a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Prediction {
+    /// Not learned in this placement (or seen to vary).
+    Unknown,
+    Fails,
+    To(StateCode),
+}
+
+/// What one action does in one placement, as learned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Effect {
+    Untried,
+    Fails,
+    /// To the placement of index `to`, cleaning the dirty cells of `cleans`; `keeps`, the
+    /// dirty cells seen to stay dirty (a cell in both contradicts the model).
+    Moves {
+        to: u32,
+        cleans: u32,
+        keeps: u32,
+    },
+    /// Seen to do two different things: not used.
+    Varies,
+}
+
+/// The learned factored model, and the steps to a clean table counted in it.
+#[derive(Clone, Debug)]
+pub struct ObjectsModel {
+    dirt_bits: u32,
+    index: FxHashMap<u64, u32>,
+    /// Per placement index, its placement (a code shifted by the dirt's bits).
+    codes: Vec<u64>,
+    effects: Vec<[Effect; 7]>,
+    /// The most dirty cells one learned step has cleaned (at least 1).
+    most_cleaned: u32,
+    /// An assumption was contradicted: the model stands down for the rest of the run.
+    contradicted: bool,
+    /// Per placement × dirt, the steps to a clean table (`u16::MAX`: no known way), as last
+    /// counted, and whether the model has learned anything since.
+    steps: Vec<u16>,
+    counted: bool,
+}
+
+impl ObjectsModel {
+    /// An empty model for codes whose low `dirt_bits` bits are the dirt.
+    pub fn new(dirt_bits: u32) -> ObjectsModel {
+        ObjectsModel {
+            dirt_bits,
+            index: FxHashMap::default(),
+            codes: Vec::new(),
+            effects: Vec::new(),
+            most_cleaned: 1,
+            contradicted: false,
+            steps: Vec::new(),
+            counted: false,
+        }
+    }
+
+    /// The model of every pair `model` has tried, in its order (a model read back from a file
+    /// gives the same counts as the one that was saved).
+    pub fn from_model(model: &Model, dirt_bits: u32) -> ObjectsModel {
+        let mut objects = ObjectsModel::new(dirt_bits);
+        for i in 0..model.len() as u32 {
+            let known = model.state(i);
+            for a in known.tried.iter() {
+                let (_, next, terminal) = known.outcome(a).expect("a tried action");
+                let failed = known.failed.contains(a);
+                let to = model.state(next).code;
+                objects.learn(known.code, a, to, failed, terminal && !failed);
+            }
+        }
+        objects
+    }
+
+    fn placement(&mut self, code: StateCode) -> u32 {
+        let next = self.effects.len() as u32;
+        let index = *self.index.entry(code.0 >> self.dirt_bits).or_insert(next);
+        if index == next {
+            self.codes.push(code.0 >> self.dirt_bits);
+            self.effects.push([Effect::Untried; 7]);
+        }
+        index
+    }
+
+    /// Learns from one tried pair: `action` in `from` led to `to`, failing or not, ending the
+    /// task (`reached_goal`) or not.
+    pub fn learn(
+        &mut self,
+        from: StateCode,
+        action: Action,
+        to: StateCode,
+        failed: bool,
+        reached_goal: bool,
+    ) {
+        let dirt_mask = (1u64 << self.dirt_bits) - 1;
+        let (dirt, dirt_after) = ((from.0 & dirt_mask) as u32, (to.0 & dirt_mask) as u32);
+        let placements = self.effects.len();
+        let p = self.placement(from);
+        let p_after = self.placement(to);
+        let effect = &mut self.effects[p as usize][action.index()];
+        let before = *effect;
+        *effect = match (*effect, failed) {
+            (Effect::Untried, true) => Effect::Fails,
+            (Effect::Fails, true) => Effect::Fails,
+            (Effect::Untried, false) => Effect::Moves {
+                to: p_after,
+                cleans: dirt & !dirt_after,
+                keeps: dirt & dirt_after,
+            },
+            (Effect::Moves { to, cleans, keeps }, false) if to == p_after => {
+                let (cleans, keeps) = (cleans | (dirt & !dirt_after), keeps | (dirt & dirt_after));
+                if cleans & keeps == 0 {
+                    Effect::Moves { to, cleans, keeps }
+                } else {
+                    Effect::Varies
+                }
+            }
+            _ => Effect::Varies,
+        };
+        self.most_cleaned = self.most_cleaned.max((dirt & !dirt_after).count_ones());
+        if !failed && (dirt_after & !dirt != 0 || reached_goal != (dirt_after == 0)) {
+            self.contradicted = true;
+        }
+        self.counted &= *effect == before && self.effects.len() == placements;
+    }
+
+    /// Whether the model stands: no assumption contradicted, and small enough to count.
+    pub fn stands(&self) -> bool {
+        !self.contradicted && self.effects.len() << self.dirt_bits <= MAX_COUNTED_STATES
+    }
+
+    /// Counts the steps to a clean table again if the model has learned anything since the
+    /// last count (read by [`ObjectsModel::steps_to_goal`]).
+    pub fn recount(&mut self) {
+        if self.stands() && !self.counted {
+            self.count();
+        }
+    }
+
+    /// The steps from `code` to a clean table in the model as last counted (at least 1),
+    /// `None` where it knows no way, has stood down, or was not counted.
+    pub fn steps_to_goal(&self, code: StateCode) -> Option<u32> {
+        if !self.stands() {
+            return None;
+        }
+        let p = *self.index.get(&(code.0 >> self.dirt_bits))? as usize;
+        let dirt = (code.0 & ((1u64 << self.dirt_bits) - 1)) as usize;
+        let steps = *self.steps.get((p << self.dirt_bits) + dirt)?;
+        (steps != u16::MAX).then_some(steps as u32)
+    }
+
+    /// The fewest steps from `code` to a clean table by what the model has seen of cleaning
+    /// (each step cleans at most the most cells one step has), at least 1: a bound below the
+    /// steps through an action it has not learned.
+    pub fn fewest_steps(&self, code: StateCode) -> u32 {
+        let dirt = (code.0 & ((1u64 << self.dirt_bits) - 1)).count_ones();
+        dirt.div_ceil(self.most_cleaned).max(1)
+    }
+
+    /// What `action` does from `code` by the model.
+    pub fn predict(&self, code: StateCode, action: Action) -> Prediction {
+        let Some(&p) = self.index.get(&(code.0 >> self.dirt_bits)) else {
+            return Prediction::Unknown;
+        };
+        match self.effects[p as usize][action.index()] {
+            _ if !self.stands() => Prediction::Unknown,
+            Effect::Moves { to, cleans, .. } => {
+                let placement = self.codes[to as usize];
+                let dirt = code.0 & ((1u64 << self.dirt_bits) - 1) & !(cleans as u64);
+                Prediction::To(StateCode(placement << self.dirt_bits | dirt))
+            }
+            Effect::Fails => Prediction::Fails,
+            Effect::Untried | Effect::Varies => Prediction::Unknown,
+        }
+    }
+
+    /// Breadth-first backwards from the steps that clean the last dirt: a step that cleans
+    /// `m` in placement `p` to `p'` leads from (p, d) to (p', d ∖ m), so the predecessors of
+    /// (p', d') by it are (p, d' ∪ x) for every x ⊆ m, where d' has no cell of m.
+    fn count(&mut self) {
+        let size = 1usize << self.dirt_bits;
+        let slot = |p: u32, d: u32| ((p as usize) << self.dirt_bits) + d as usize;
+        self.steps.clear();
+        self.steps.resize(self.effects.len() * size, u16::MAX);
+        let mut into: Vec<Vec<(u32, u32)>> = vec![Vec::new(); self.effects.len()];
+        let mut queue = VecDeque::new();
+        for (p, effects) in self.effects.iter().enumerate() {
+            for effect in effects {
+                if let Effect::Moves { to, cleans, .. } = *effect {
+                    into[to as usize].push((p as u32, cleans));
+                    // Every non-empty dirt within what the step cleans: one step from clean.
+                    for_subsets(cleans, |d| {
+                        if d != 0 && self.steps[slot(p as u32, d)] == u16::MAX {
+                            self.steps[slot(p as u32, d)] = 1;
+                            queue.push_back((p as u32, d));
+                        }
+                    });
+                }
+            }
+        }
+        while let Some((p_after, dirt_after)) = queue.pop_front() {
+            let steps = self.steps[slot(p_after, dirt_after)];
+            for &(p, cleans) in &into[p_after as usize] {
+                if dirt_after & cleans != 0 {
+                    continue;
+                }
+                for_subsets(cleans, |x| {
+                    let s = slot(p, dirt_after | x);
+                    if self.steps[s] == u16::MAX {
+                        self.steps[s] = steps + 1;
+                        queue.push_back((p, dirt_after | x));
+                    }
+                });
+            }
+        }
+        self.counted = true;
+    }
+}
+
+/// Calls `f` on every subset of `mask`, the empty one included.
+fn for_subsets(mask: u32, mut f: impl FnMut(u32)) {
+    let mut x = mask;
+    loop {
+        f(x);
+        if x == 0 {
+            break;
+        }
+        x = (x - 1) & mask;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tabletop_grid::{Env, Grid, GridEnv, Object, Scene, State, Status};
+
+    #[test]
+    fn subsets_of_a_mask_are_each_visited_once() {
+        let mut seen = Vec::new();
+        for_subsets(0b101, |x| seen.push(x));
+        assert_eq!(seen, [0b101, 0b100, 0b001, 0]);
+    }
+
+    /// 2x1 by hand, the arm holding the sponge at cell 0, the cup standing at cell 1: with
+    /// Clean learned at cell 0 (from both cells dirty) and Go Right and Clean at cell 1 (from
+    /// cell 1 alone dirty), the model counts states it never saw: cell 0 alone dirty is one
+    /// step from clean, both dirty at cell 0 three (Clean, Go Right, Clean).
+    #[test]
+    fn counts_the_steps_of_states_it_never_saw() {
+        let grid = Grid::new(2, 1).unwrap();
+        let state = |dirty, arm| {
+            grid.encode(&State {
+                dirty,
+                arm,
+                cup: 1,
+                sponge: arm,
+                held: Some(Object::Sponge),
+            })
+        };
+        let mut objects = ObjectsModel::new(grid.cells());
+        objects.learn(state(0b11, 0), Action::Clean, state(0b10, 0), false, false);
+        objects.learn(state(0b10, 0), Action::GoRight, state(0b10, 1), false, false);
+        // Wiping under the cup fails, whatever the dirt.
+        objects.learn(state(0b10, 1), Action::Clean, state(0b10, 1), true, false);
+        objects.recount();
+        assert_eq!(objects.steps_to_goal(state(0b01, 0)), Some(1));
+        assert_eq!(objects.steps_to_goal(state(0b11, 0)), None, "cell 1 is never cleaned");
+        // Cleaning at cell 1 with the cup there failed: only a cup moved away would do.
+        assert_eq!(objects.steps_to_goal(state(0b10, 1)), None);
+    }
+
+    /// On 3x1, the model of every pair of every reachable state counts the rules' own shortest
+    /// route from each state (A*, `shortest_route`).
+    #[test]
+    fn learned_from_every_pair_it_counts_the_shortest_routes() {
+        let grid = Grid::new(3, 1).unwrap();
+        let mut objects = ObjectsModel::new(grid.cells());
+        let states: Vec<State> = grid.reachable_states().collect();
+        for s in &states {
+            for &a in grid.actions() {
+                let t = grid.transition(s, a);
+                let (from, to) = (grid.encode(s), grid.encode(&t.next));
+                objects.learn(from, a, to, t.status == Status::Failed, t.status == Status::Final);
+            }
+        }
+        objects.recount();
+        for s in states.iter().filter(|s| s.dirty != 0) {
+            let by_rules = tabletop_grid::shortest_route(&grid, s, 1 << 20);
+            assert_eq!(objects.steps_to_goal(grid.encode(s)), by_rules, "{s:?}");
+        }
+    }
+
+    /// A step that ends the task with dirt left contradicts the model: it stands down.
+    #[test]
+    fn a_contradicted_model_stands_down() {
+        let mut env = GridEnv::new(Scene::paper(3, 1).unwrap(), 100);
+        let s = env.reset(0);
+        let mut objects = ObjectsModel::new(3);
+        let step = env.step(Action::GoRight);
+        objects.learn(s, Action::GoRight, step.observation, false, false);
+        assert!(objects.stands());
+        objects.learn(s, Action::GoLeft, s, false, true);
+        assert!(!objects.stands());
+        objects.recount();
+        assert_eq!(objects.steps_to_goal(s), None);
+    }
+}
