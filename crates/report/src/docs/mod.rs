@@ -35,7 +35,7 @@ pub const GENERATORS: &[(&str, &str)] = &[
     ),
     (
         "reproduce-settling",
-        "a reproduce run with --settle: the last 100 training episodes' return, best method",
+        "a reproduce run with --settle: the last 100 training episodes' return, best and settled methods",
     ),
     (
         "reproduce-models",
@@ -266,10 +266,12 @@ mod tests {
                     {"method": "classic", "evaluation": {"mean": -1.0, "std": 0.0}},
                     {"method": "guided + sweeping 50 + vote (oracle, adaptive)",
                      "evaluation": {"mean": 0.85, "std": 0.01}, "last_100_return": {"mean": 0.83},
-                     "seeds_solved": 10},
-                    {"method": "guided + sweeping 50 + vote + settle 150 (oracle, adaptive)",
+                     "seeds_solved": 10, "training_failures": {"mean": 2.1},
+                     "collected_reward": {"mean": 808.4}},
+                    {"method": "guided + sweeping 50 + vote + failures by objects + objects model + settle 150 (oracle, adaptive)",
                      "evaluation": {"mean": 0.85, "std": 0.01}, "last_100_return": {"mean": 0.849},
-                     "seeds_solved": 10}
+                     "seeds_solved": 10, "training_failures": {"mean": 1.6},
+                     "collected_reward": {"mean": 836.2}}
                 ]
             }]
         })
@@ -311,7 +313,9 @@ mod tests {
     fn the_settling_table_gives_the_optimum_and_both_sources() {
         let table = generate("reproduce-settling", &[report()]).unwrap();
         assert!(
-            table.contains("| 3x1 | 0.86 | 0.83 \\| — | **0.85 \\| —** | 0.85 \\| — | 10 \\| — |"),
+            table.contains(
+                "| 3x1 | 0.86 | 0.83 \\| — | **0.85 \\| —** | 0.85 \\| — | 10 \\| — | 1.6 \\| — | 808 \\| — → 836 \\| — |"
+            ),
             "{table}"
         );
     }

@@ -132,9 +132,11 @@ pub(super) fn reproduce_settling(report: &Value) -> Result<String, String> {
         "size".to_string(),
         "optimum".into(),
         "best".into(),
-        format!("best + settle {tau}"),
-        "greedy return with settling".into(),
+        format!("settled (τ = {tau})"),
+        "greedy return, settled".into(),
         "seeds solved".into(),
+        "training failures".into(),
+        "collected reward, best → settled".into(),
     ]);
     for size in sizes(report)? {
         let name = size_name(size)?;
@@ -164,6 +166,18 @@ pub(super) fn reproduce_settling(report: &Value) -> Result<String, String> {
         };
         let greedy = |m: &Value| Ok(format!("{:.2}", number(field(m, "evaluation")?, "mean")?));
         let solved = |m: &Value| Ok(format!("{}", number(m, "seeds_solved")?));
+        let failures = |m: &Value| {
+            Ok(whole_or_tenth(number(
+                field(m, "training_failures")?,
+                "mean",
+            )?))
+        };
+        let collected = |m: &Value| {
+            Ok(format!(
+                "{:.0}",
+                number(field(m, "collected_reward")?, "mean")?
+            ))
+        };
         table.row([
             name.to_string(),
             optimum,
@@ -171,6 +185,12 @@ pub(super) fn reproduce_settling(report: &Value) -> Result<String, String> {
             format!("**{}**", pair(Some(tau), &last_100)?),
             pair(Some(tau), &greedy)?,
             pair(Some(tau), &solved)?,
+            pair(Some(tau), &failures)?,
+            format!(
+                "{} → {}",
+                pair(None, &collected)?,
+                pair(Some(tau), &collected)?
+            ),
         ]);
     }
     Ok(table.render())
