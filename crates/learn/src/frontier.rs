@@ -366,4 +366,76 @@ mod tests {
         // 0 + 0.8·4 = 3.2 and more elsewhere: nothing fits in 3 steps.
         assert_eq!(go([4.0, 5.0, 6.0], 3), None);
     }
+
+    /// The same line, with a model that predicts Clean at state 1 leads 2 steps from the goal
+    /// and knows nothing of Clean elsewhere (worth the state's own estimate): the candidate is
+    /// ranked by the steps through its best action, 1 + 1 + 2 = 4 at state 1 against 0 + 6 and
+    /// 2 + 6, so the explorer heads there although state 1's own estimate is the worst.
+    #[test]
+    fn ranks_a_candidate_by_the_steps_through_its_best_action() {
+        let all = ActionMask::first(5);
+        let mut model = Model::new();
+        model.see(StateCode(0), 0);
+        for s in 0..3u64 {
+            for a in all.iter().filter(|&a| a != Action::Clean) {
+                let to = if a == Action::GoRight && s < 2 {
+                    s + 1
+                } else {
+                    s
+                };
+                model.observe(StateCode(s), a, &moved(to));
+            }
+        }
+        let start = model.find(StateCode(0)).unwrap();
+        let h = [6.0, 9.0, 6.0];
+        let estimate = |i: StateIndex| h[model.state(i).code.0 as usize];
+        let through = |i: StateIndex, mask: ActionMask| {
+            let at_one = model.state(i).code == StateCode(1);
+            let steps = if at_one { 1.0 + 2.0 } else { estimate(i) };
+            let mut clean = ActionMask::EMPTY;
+            clean.insert(Action::Clean);
+            Some((steps, mask.intersect(clean)))
+        };
+        let target = Target::Shortest {
+            estimate: &estimate,
+            weight: 1.0,
+            through: Some(&through),
+            key: 0,
+        };
+        let mut afforded = |_: &Model, _: StateIndex| all;
+        let mut rng = Pcg64Mcg::seed_from_u64(0);
+        let mut frontier = Frontier::new();
+        let next = frontier.next(
+            &model,
+            start,
+            20,
+            all,
+            &mut afforded,
+            false,
+            target,
+            &mut rng,
+        );
+        assert_eq!(next, Some(Action::GoRight));
+        let one = model.find(StateCode(1)).unwrap();
+        let next = frontier.next(&model, one, 19, all, &mut afforded, false, target, &mut rng);
+        assert_eq!(next, Some(Action::Clean));
+        // Without the model's prediction, state 1 (1 + 9) loses to Clean here (0 + 6).
+        let plain = Target::Shortest {
+            estimate: &estimate,
+            weight: 1.0,
+            through: None,
+            key: 0,
+        };
+        let next = Frontier::new().next(
+            &model,
+            start,
+            20,
+            all,
+            &mut afforded,
+            false,
+            plain,
+            &mut rng,
+        );
+        assert_eq!(next, Some(Action::Clean));
+    }
 }

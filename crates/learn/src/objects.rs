@@ -284,14 +284,63 @@ mod tests {
         };
         let mut objects = ObjectsModel::new(grid.cells());
         objects.learn(state(0b11, 0), Action::Clean, state(0b10, 0), false, false);
-        objects.learn(state(0b10, 0), Action::GoRight, state(0b10, 1), false, false);
+        objects.learn(
+            state(0b10, 0),
+            Action::GoRight,
+            state(0b10, 1),
+            false,
+            false,
+        );
         // Wiping under the cup fails, whatever the dirt.
         objects.learn(state(0b10, 1), Action::Clean, state(0b10, 1), true, false);
         objects.recount();
         assert_eq!(objects.steps_to_goal(state(0b01, 0)), Some(1));
-        assert_eq!(objects.steps_to_goal(state(0b11, 0)), None, "cell 1 is never cleaned");
+        assert_eq!(
+            objects.steps_to_goal(state(0b11, 0)),
+            None,
+            "cell 1 is never cleaned"
+        );
         // Cleaning at cell 1 with the cup there failed: only a cup moved away would do.
         assert_eq!(objects.steps_to_goal(state(0b10, 1)), None);
+    }
+
+    /// What the model predicts, by hand on 3x1 with the sponge held at cell 0: Clean learned
+    /// from cells 0 and 2 dirty predicts cell 0 cleaned from any dirt of that placement, an
+    /// action never tried there is unknown, one that failed fails; the fewest steps are the
+    /// dirty cells (a step has cleaned one at most).
+    #[test]
+    fn predicts_a_step_in_every_dirt_of_a_placement() {
+        let grid = Grid::new(3, 1).unwrap();
+        let state = |dirty| {
+            grid.encode(&State {
+                dirty,
+                arm: 0,
+                cup: 2,
+                sponge: 0,
+                held: Some(Object::Sponge),
+            })
+        };
+        let mut objects = ObjectsModel::new(grid.cells());
+        objects.learn(state(0b101), Action::Clean, state(0b100), false, false);
+        objects.learn(state(0b101), Action::PickUp, state(0b101), true, false);
+        assert_eq!(
+            objects.predict(state(0b011), Action::Clean),
+            Prediction::To(state(0b010))
+        );
+        assert_eq!(
+            objects.predict(state(0b110), Action::Clean),
+            Prediction::To(state(0b110))
+        );
+        assert_eq!(
+            objects.predict(state(0b011), Action::PickUp),
+            Prediction::Fails
+        );
+        assert_eq!(
+            objects.predict(state(0b011), Action::GoRight),
+            Prediction::Unknown
+        );
+        assert_eq!(objects.fewest_steps(state(0b111)), 3);
+        assert_eq!(objects.fewest_steps(state(0)), 1);
     }
 
     /// On 3x1, the model of every pair of every reachable state counts the rules' own shortest
@@ -305,7 +354,13 @@ mod tests {
             for &a in grid.actions() {
                 let t = grid.transition(s, a);
                 let (from, to) = (grid.encode(s), grid.encode(&t.next));
-                objects.learn(from, a, to, t.status == Status::Failed, t.status == Status::Final);
+                objects.learn(
+                    from,
+                    a,
+                    to,
+                    t.status == Status::Failed,
+                    t.status == Status::Final,
+                );
             }
         }
         objects.recount();

@@ -334,25 +334,33 @@ impl Experience {
                 }
                 _ => [None, None],
             };
-            let last = searches.iter().flatten().last().map(|(target, _, _)| *target);
+            let last = searches
+                .iter()
+                .flatten()
+                .last()
+                .map(|(target, _, _)| *target);
             if let Some(target) = last {
                 let all = grid.all_actions();
                 let mut afforded = |m: &Model, i: StateIndex| {
                     let votes = Some(&mut self.votes);
                     shielded(affordances, m, mode, all, vote, votes).afforded_at(m, i)
                 };
-                let explored = searches.into_iter().flatten().find_map(|(target, bound, forbidden_too)| {
-                    self.frontier.next(
-                        model,
-                        here,
-                        bound.saturating_sub(steps),
-                        all,
-                        &mut afforded,
-                        forbidden_too,
-                        target,
-                        rng,
-                    )
-                });
+                let explored =
+                    searches
+                        .into_iter()
+                        .flatten()
+                        .find_map(|(target, bound, forbidden_too)| {
+                            self.frontier.next(
+                                model,
+                                here,
+                                bound.saturating_sub(steps),
+                                all,
+                                &mut afforded,
+                                forbidden_too,
+                                target,
+                                rng,
+                            )
+                        });
                 let shortest = matches!(target, Target::Shortest { .. });
                 if explored.is_none() && steps == 0 && shortest {
                     // Nothing fits from the start: the estimate cuts too much.
