@@ -64,6 +64,19 @@ pub struct ObjectsModel {
     /// counted, and whether the model has learned anything since.
     steps: Vec<u16>,
     counted: bool,
+    /// Past [`MAX_COUNTED_STATES`], what the tours are made of, as last prepared.
+    tours: Tours,
+}
+
+/// For a table too large to count: per learned step that cleans, its placement, what it
+/// cleans and the placement after it; and per placement, the cleaning steps it has a known way
+/// to, nearest first, with the steps to each (breadth-first backwards over the placements).
+#[derive(Clone, Debug, Default)]
+struct Tours {
+    cleaners: Vec<(u32, u32, u32)>,
+    /// Placement `p`'s entries are `nearest[starts[p]..starts[p + 1]]`: (steps, cleaner).
+    nearest: Vec<(u16, u32)>,
+    starts: Vec<usize>,
 }
 
 impl ObjectsModel {
@@ -78,6 +91,7 @@ impl ObjectsModel {
             contradicted: false,
             steps: Vec::new(),
             counted: false,
+            tours: Tours::default(),
         }
     }
 
@@ -149,29 +163,104 @@ impl ObjectsModel {
         self.counted &= *effect == before && self.effects.len() == placements;
     }
 
-    /// Whether the model stands: no assumption contradicted, and small enough to count.
+    /// Whether the model stands: no assumption contradicted.
     pub fn stands(&self) -> bool {
-        !self.contradicted && self.effects.len() << self.dirt_bits <= MAX_COUNTED_STATES
+        !self.contradicted
     }
 
-    /// Counts the steps to a clean table again if the model has learned anything since the
-    /// last count (read by [`ObjectsModel::steps_to_goal`]).
+    /// Whether its steps to the goal are counted exactly (placement × dirt within
+    /// [`MAX_COUNTED_STATES`]); past it they are a greedy tour's.
+    pub fn counts(&self) -> bool {
+        self.effects.len() << self.dirt_bits <= MAX_COUNTED_STATES
+    }
+
+    /// Counts the steps to a clean table again (or prepares the tours) if the model has
+    /// learned anything since (read by [`ObjectsModel::steps_to_goal`]).
     pub fn recount(&mut self) {
         if self.stands() && !self.counted {
-            self.count();
+            match self.counts() {
+                true => self.count(),
+                false => self.prepare_tours(),
+            }
+            self.counted = true;
         }
     }
 
     /// The steps from `code` to a clean table in the model as last counted (at least 1),
-    /// `None` where it knows no way, has stood down, or was not counted.
+    /// `None` where it knows no way, has stood down, or was not counted. Past
+    /// [`MAX_COUNTED_STATES`], the steps of a greedy tour instead: from the placement, on to
+    /// the nearest step that cleans a cell still dirty, until none is (a way the model knows,
+    /// so never fewer than the count's).
     pub fn steps_to_goal(&self, code: StateCode) -> Option<u32> {
         if !self.stands() {
             return None;
         }
         let p = *self.index.get(&(code.0 >> self.dirt_bits))? as usize;
-        let dirt = (code.0 & ((1u64 << self.dirt_bits) - 1)) as usize;
-        let steps = *self.steps.get((p << self.dirt_bits) + dirt)?;
+        let dirt = (code.0 & ((1u64 << self.dirt_bits) - 1)) as u32;
+        if !self.counts() {
+            return self.tour(p, dirt);
+        }
+        let steps = *self.steps.get((p << self.dirt_bits) + dirt as usize)?;
         (steps != u16::MAX).then_some(steps as u32)
+    }
+
+    fn tour(&self, from: usize, dirt: u32) -> Option<u32> {
+        let tours = &self.tours;
+        let (mut at, mut left, mut steps) = (from, dirt, 0u32);
+        while left != 0 {
+            let entries = &tours.nearest[*tours.starts.get(at)?..*tours.starts.get(at + 1)?];
+            let (to, k) = *entries
+                .iter()
+                .find(|&&(_, k)| tours.cleaners[k as usize].1 & left != 0)?;
+            let (_, cleans, after) = tours.cleaners[k as usize];
+            steps += to as u32 + 1;
+            left &= !cleans;
+            at = after as usize;
+        }
+        Some(steps.max(1))
+    }
+
+    fn prepare_tours(&mut self) {
+        let n = self.effects.len();
+        let mut into: Vec<Vec<u32>> = vec![Vec::new(); n];
+        let mut cleaners = Vec::new();
+        for (p, effects) in self.effects.iter().enumerate() {
+            for effect in effects {
+                if let Effect::Moves { to, cleans, .. } = *effect {
+                    into[to as usize].push(p as u32);
+                    if cleans != 0 {
+                        cleaners.push((p as u32, cleans, to));
+                    }
+                }
+            }
+        }
+        let mut reach: Vec<Vec<(u16, u32)>> = vec![Vec::new(); n];
+        let (mut dist, mut queue) = (vec![u16::MAX; n], VecDeque::new());
+        for (k, &(p, _, _)) in cleaners.iter().enumerate() {
+            dist.fill(u16::MAX);
+            dist[p as usize] = 0;
+            queue.push_back(p);
+            while let Some(q) = queue.pop_front() {
+                reach[q as usize].push((dist[q as usize], k as u32));
+                for &before in &into[q as usize] {
+                    if dist[before as usize] == u16::MAX {
+                        dist[before as usize] = dist[q as usize] + 1;
+                        queue.push_back(before);
+                    }
+                }
+            }
+        }
+        let (mut nearest, mut starts) = (Vec::new(), vec![0]);
+        for mut entries in reach {
+            entries.sort_unstable();
+            nearest.extend(entries);
+            starts.push(nearest.len());
+        }
+        self.tours = Tours {
+            cleaners,
+            nearest,
+            starts,
+        };
     }
 
     /// The fewest steps from `code` to a clean table by what the model has seen of cleaning

@@ -14,10 +14,12 @@ use crate::planning::Sweeper;
 /// `f64` weight; (version 3) `u32` times the search's pruning was relaxed; (version 4) `u32`
 /// steps of the shortest known route from the last episode's start (`u32::MAX`: none yet);
 /// (version 5) `u64` episodes begun, `u64` the episode the route was found or last got shorter
-/// in (what settling weighs); last, the CRC-32 of everything before it. Version 1 (no
-/// estimate), 2 (no relaxing), 3 (no route: a resumed run then missed the first route that got
-/// shorter) and 4 (no episode counts: a resumed settling run counts from the resume) are read.
-pub const EXPERIENCE_VERSION: u32 = 5;
+/// in (what settling weighs); (version 6) `u32` the fewest steps the objects' model has
+/// predicted from an episode's start (`u32::MAX`: none); last, the CRC-32 of everything before
+/// it. Version 1 (no estimate), 2 (no relaxing), 3 (no route: a resumed run then missed the
+/// first route that got shorter), 4 (no episode counts: a resumed settling run counts from the
+/// resume) and 5 (no prediction: a resumed run takes its first one as new) are read.
+pub const EXPERIENCE_VERSION: u32 = 6;
 const EXPERIENCE_MAGIC: &[u8; 8] = b"TTEXPERI";
 
 impl Experience {
@@ -46,6 +48,7 @@ impl Experience {
         out.extend_from_slice(&self.route.unwrap_or(u32::MAX).to_le_bytes());
         out.extend_from_slice(&self.episodes.to_le_bytes());
         out.extend_from_slice(&self.improved_at.to_le_bytes());
+        out.extend_from_slice(&self.predicted.unwrap_or(u32::MAX).to_le_bytes());
         let crc = crc32fast::hash(&out);
         out.extend_from_slice(&crc.to_le_bytes());
         out
@@ -127,7 +130,8 @@ impl Experience {
                 2 => 0,
                 3 => 4,
                 4 => 8,
-                _ => 24,
+                5 => 24,
+                _ => 28,
             };
             if n != 0 && n != crate::heuristic::feature_count(grid) || n * 8 + after != r.0.len() {
                 return Err(format!(
@@ -165,6 +169,9 @@ impl Experience {
                     experience.improved_at, experience.episodes
                 ));
             }
+        }
+        if version >= 6 {
+            experience.predicted = Some(r.u32()?).filter(|&steps| steps != u32::MAX);
         }
         experience.model = model;
         if techniques.failures_by_objects {

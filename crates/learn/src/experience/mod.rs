@@ -58,6 +58,8 @@ pub struct Experience {
     /// Episodes begun, and the one in which the known route was found or last got shorter.
     episodes: u64,
     improved_at: u64,
+    /// The fewest steps the objects' model has predicted from an episode's start.
+    predicted: Option<u32>,
     /// Whether this episode explores; with settling, drawn at its start.
     exploring: bool,
 }
@@ -90,6 +92,7 @@ impl Experience {
             votes: VoteCache::default(),
             episodes: 0,
             improved_at: 0,
+            predicted: None,
             exploring: true,
         }
     }
@@ -135,11 +138,27 @@ impl Experience {
                 .get_or_insert_with(|| ObjectsModel::from_model(model, cells));
             objects.recount();
         }
-        // Settling: exploring is worth less the longer it has found nothing shorter.
+        // A shorter route predicted by the objects' model is progress, as a shorter route found
+        // is: the settling clock starts again.
+        if let Some(steps) = self.objects.as_ref().and_then(|o| o.steps_to_goal(s)) {
+            if self.predicted.is_none_or(|fewest| steps < fewest) {
+                let first = self.predicted.is_none();
+                self.predicted = Some(steps);
+                if !first && self.route.is_some_and(|route| steps < route) {
+                    self.improved_at = self.episodes;
+                }
+            }
+        }
+        // Settling: exploring is worth less the longer it has found nothing shorter; but while
+        // the objects' model predicts a shorter route than the known one, and the search has
+        // not yet come back empty from the start, that gain is there to walk.
         self.exploring = true;
-        if self.techniques.settle > 0.0 && self.route.is_some() {
+        if let (true, Some(route)) = (self.techniques.settle > 0.0, self.route) {
             let k = self.episodes.saturating_sub(self.improved_at) as f64;
-            self.exploring = rng.random::<f64>() < (-k / self.techniques.settle).exp();
+            let predicted = self.objects.as_ref().and_then(|o| o.steps_to_goal(s));
+            let gain_to_walk = self.relaxed < RELAX_MAX && predicted.is_some_and(|p| p < route);
+            self.exploring =
+                rng.random::<f64>() < (-k / self.techniques.settle).exp() || gain_to_walk;
         }
         self.episodes += 1;
         let grid = *env.grid();
@@ -307,9 +326,9 @@ impl Experience {
             let shortest = |bound: u32, forbidden_too: bool| {
                 let target = Target::Shortest {
                     estimate: &estimate,
-                    weight: match objects {
-                        Some(_) => COUNTED_PRUNE_WEIGHT,
-                        None => PRUNE_WEIGHT,
+                    weight: match objects.is_some_and(ObjectsModel::counts) {
+                        true => COUNTED_PRUNE_WEIGHT,
+                        false => PRUNE_WEIGHT,
                     } - RELAX_STEP * self.relaxed as f64,
                     through: objects.map(|_| &through as _),
                     key: self.fits << 8 | self.relaxed as u64,
