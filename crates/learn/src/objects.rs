@@ -52,6 +52,8 @@ enum Effect {
 #[derive(Clone, Debug)]
 pub struct ObjectsModel {
     dirt_bits: u32,
+    /// Placement × dirt states up to which the steps are counted ([`MAX_COUNTED_STATES`]).
+    count_bound: usize,
     index: FxHashMap<u64, u32>,
     /// Per placement index, its placement (a code shifted by the dirt's bits).
     codes: Vec<u64>,
@@ -84,6 +86,7 @@ impl ObjectsModel {
     pub fn new(dirt_bits: u32) -> ObjectsModel {
         ObjectsModel {
             dirt_bits,
+            count_bound: MAX_COUNTED_STATES,
             index: FxHashMap::default(),
             codes: Vec::new(),
             effects: Vec::new(),
@@ -171,7 +174,7 @@ impl ObjectsModel {
     /// Whether its steps to the goal are counted exactly (placement × dirt within
     /// [`MAX_COUNTED_STATES`]); past it they are a greedy tour's.
     pub fn counts(&self) -> bool {
-        self.effects.len() << self.dirt_bits <= MAX_COUNTED_STATES
+        self.effects.len() << self.dirt_bits <= self.count_bound
     }
 
     /// Counts the steps to a clean table again (or prepares the tours) if the model has
@@ -457,6 +460,37 @@ mod tests {
             let by_rules = tabletop_grid::shortest_route(&grid, s, 1 << 20);
             assert_eq!(objects.steps_to_goal(grid.encode(s)), by_rules, "{s:?}");
         }
+    }
+
+    /// With the count's bound set below 3x1's states, the same model of every pair gives tours
+    /// instead: never fewer steps than the shortest route, the same from every state with one
+    /// dirty cell (nearest cleaning step, then done), and more from some (a greedy order).
+    #[test]
+    fn past_the_bound_a_greedy_tour_is_at_least_the_shortest_route() {
+        let grid = Grid::new(3, 1).unwrap();
+        let mut objects = ObjectsModel::new(grid.cells());
+        objects.count_bound = 8;
+        let states: Vec<State> = grid.reachable_states().collect();
+        for s in &states {
+            for &a in grid.actions() {
+                let t = grid.transition(s, a);
+                let (from, to) = (grid.encode(s), grid.encode(&t.next));
+                objects.learn(from, a, to, t.status == Status::Failed, t.status == Status::Final);
+            }
+        }
+        assert!(!objects.counts());
+        objects.recount();
+        let mut longer = 0;
+        for s in states.iter().filter(|s| s.dirty != 0) {
+            let shortest = tabletop_grid::shortest_route(&grid, s, 1 << 20).unwrap();
+            let tour = objects.steps_to_goal(grid.encode(s)).unwrap();
+            assert!(tour >= shortest, "{s:?}: tour {tour}, shortest {shortest}");
+            if s.dirty.count_ones() == 1 {
+                assert_eq!(tour, shortest, "{s:?}");
+            }
+            longer += (tour > shortest) as u32;
+        }
+        assert!(longer > 0);
     }
 
     /// A step that ends the task with dirt left contradicts the model: it stands down.

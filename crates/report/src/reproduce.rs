@@ -244,6 +244,9 @@ pub struct MethodReport {
     pub restricted_explorations: MeanStd,
     /// Seeds whose greedy policy returns at least `SOLVED_RETURN` on average.
     pub seeds_solved: u32,
+    /// Seeds whose greedy return is within [`NEAR_OPTIMUM`] of the optimum's from the fixed
+    /// start (`None` where the search for the optimum passed its budget).
+    pub seeds_near_optimum: Option<u32>,
     /// Seeds that reached the final state at least once in training, and the median first
     /// episode that did among them.
     pub seeds_reaching_goal: u32,
@@ -366,6 +369,11 @@ pub fn assemble(config: &ReproduceConfig, digests: Vec<RunDigest>) -> PaperRepor
     assert_eq!(digests.len(), config.specs().len(), "one digest per run");
     let seeds = config.seeds as usize;
     let mut runs = digests.chunks(seeds);
+    let optima: Vec<Option<u32>> = config
+        .scenes
+        .iter()
+        .map(|(_, scene)| shortest_route(&scene.grid, &scene.initial_state(0), OPTIMUM_BUDGET))
+        .collect();
     let sizes = config
         .scenes
         .iter()
@@ -379,6 +387,7 @@ pub fn assemble(config: &ReproduceConfig, digests: Vec<RunDigest>) -> PaperRepor
                     Some(method_report(
                         method,
                         runs.next().expect("one chunk per method"),
+                        optima[index],
                     ))
                 })
                 .collect();
@@ -398,11 +407,12 @@ pub fn assemble(config: &ReproduceConfig, digests: Vec<RunDigest>) -> PaperRepor
         table_iii: config
             .scenes
             .iter()
-            .map(|(name, scene)| TableIIIRow {
+            .zip(&optima)
+            .map(|((name, scene), &optimum)| TableIIIRow {
                 size: name.clone(),
                 states: scene.grid.state_count(),
                 pairs: scene.grid.pair_count(),
-                optimum: shortest_route(&scene.grid, &scene.initial_state(0), OPTIMUM_BUDGET),
+                optimum,
             })
             .collect(),
         sizes,
@@ -413,7 +423,10 @@ pub fn assemble(config: &ReproduceConfig, digests: Vec<RunDigest>) -> PaperRepor
 /// final state, 9 more than the longest optimum of the paper's sizes (7x1's 22).
 pub const SOLVED_RETURN: f64 = 0.7;
 
-fn method_report(method: &Method, runs: &[RunDigest]) -> MethodReport {
+/// How far below the optimum's return a seed's greedy return may be and count as near it.
+pub const NEAR_OPTIMUM: f64 = 0.05;
+
+fn method_report(method: &Method, runs: &[RunDigest], optimum: Option<u32>) -> MethodReport {
     let mut firsts: Vec<u32> = runs
         .iter()
         .filter_map(|r| r.summary.first_final_episode)
@@ -446,6 +459,13 @@ fn method_report(method: &Method, runs: &[RunDigest]) -> MethodReport {
             .iter()
             .filter(|r| MeanStd::of(&r.eval_returns).mean >= SOLVED_RETURN)
             .count() as u32,
+        // Returns are sums of f32 rewards: a hundredth of a step's reward absorbs their rounding.
+        seeds_near_optimum: optimum.map(|steps| {
+            let near = tabletop_grid::route_return(steps) - NEAR_OPTIMUM - 1e-4;
+            runs.iter()
+                .filter(|r| MeanStd::of(&r.eval_returns).mean >= near)
+                .count() as u32
+        }),
         seeds_reaching_goal: firsts.len() as u32,
         median_first_final_episode: firsts.get(firsts.len() / 2).copied(),
         curve_mean,

@@ -270,7 +270,7 @@ mod tests {
                      "collected_reward": {"mean": 808.4}},
                     {"method": "guided + sweeping 50 + vote + failures by objects + objects model + settle 150 (oracle, adaptive)",
                      "evaluation": {"mean": 0.85, "std": 0.01}, "last_100_return": {"mean": 0.849},
-                     "seeds_solved": 10, "training_failures": {"mean": 1.6},
+                     "seeds_solved": 10, "seeds_near_optimum": 10, "training_failures": {"mean": 1.6},
                      "collected_reward": {"mean": 836.2}}
                 ]
             }]

@@ -134,7 +134,7 @@ pub(super) fn reproduce_settling(report: &Value) -> Result<String, String> {
         "best".into(),
         format!("settled (τ = {tau})"),
         "greedy return, settled".into(),
-        "seeds solved".into(),
+        "seeds within 0.05 of it".into(),
         "training failures".into(),
         "collected reward, best → settled".into(),
     ]);
@@ -165,7 +165,7 @@ pub(super) fn reproduce_settling(report: &Value) -> Result<String, String> {
             ))
         };
         let greedy = |m: &Value| Ok(format!("{:.2}", number(field(m, "evaluation")?, "mean")?));
-        let solved = |m: &Value| Ok(format!("{}", number(m, "seeds_solved")?));
+        let solved = |m: &Value| Ok(format!("{}", number(m, "seeds_near_optimum")?));
         let failures = |m: &Value| {
             Ok(whole_or_tenth(number(
                 field(m, "training_failures")?,
