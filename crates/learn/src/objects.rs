@@ -475,7 +475,13 @@ mod tests {
             for &a in grid.actions() {
                 let t = grid.transition(s, a);
                 let (from, to) = (grid.encode(s), grid.encode(&t.next));
-                objects.learn(from, a, to, t.status == Status::Failed, t.status == Status::Final);
+                objects.learn(
+                    from,
+                    a,
+                    to,
+                    t.status == Status::Failed,
+                    t.status == Status::Final,
+                );
             }
         }
         assert!(!objects.counts());

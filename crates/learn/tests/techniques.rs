@@ -330,6 +330,26 @@ fn the_settled_method_collects_near_the_optimum() {
     }
 }
 
+/// 3x3, past the paper's sizes: the settled method's greedy return is within 0.05 of the
+/// optimum from the fixed start (26 steps, 0.75) on seeds 0–3 within the paper's budget, where
+/// the best method's is not on every one of them.
+#[test]
+fn the_settled_method_learns_3x3_within_the_papers_budget() {
+    let scene = Scene::paper(3, 3).unwrap();
+    let optimum = tabletop_grid::shortest_route(&scene.grid, &scene.initial_state(0), 1 << 22)
+        .map(tabletop_grid::route_return)
+        .unwrap();
+    let settled = training_and_greedy(scene, Method::settled(oracle(OracleNoise::Fixed), 150.0));
+    for (seed, (_, greedy)) in settled.iter().enumerate() {
+        assert!(
+            optimum - greedy < 0.05,
+            "seed {seed}: greedy {greedy:.3}, optimum {optimum:.2}"
+        );
+    }
+    let best = training_and_greedy(scene, Method::best(oracle(OracleNoise::Fixed)));
+    assert!(best.iter().any(|(_, g)| optimum - g >= 0.05), "{best:?}");
+}
+
 #[test]
 fn the_best_method_learns_5x1_with_few_failures() {
     let scene = Scene::paper(5, 1).unwrap();
