@@ -319,12 +319,8 @@ mod tests {
         assert_eq!(a, Some(Action::GoRight));
     }
 
-    /// A line 0 → 1 → 2 by GoRight where Clean is untried in each state, and estimates h of
-    /// the steps from each: the explorer heads for the least `distance + h`, and gives up where
-    /// `distance + 0.8 h` leaves no room within the steps left.
-    #[test]
-    fn heads_for_the_state_where_a_route_looks_shortest() {
-        let all = ActionMask::first(5);
+    /// A line 0 → 1 → 2 by GoRight, every action but Clean tried in each state.
+    fn line_with_clean_untried(all: ActionMask) -> Model {
         let mut model = Model::new();
         model.see(StateCode(0), 0);
         for s in 0..3u64 {
@@ -337,6 +333,16 @@ mod tests {
                 model.observe(StateCode(s), a, &moved(to));
             }
         }
+        model
+    }
+
+    /// A line 0 → 1 → 2 by GoRight where Clean is untried in each state, and estimates h of
+    /// the steps from each: the explorer heads for the least `distance + h`, and gives up where
+    /// `distance + 0.8 h` leaves no room within the steps left.
+    #[test]
+    fn heads_for_the_state_where_a_route_looks_shortest() {
+        let all = ActionMask::first(5);
+        let model = line_with_clean_untried(all);
         let start = model.find(StateCode(0)).unwrap();
         let mut afforded = |_: &Model, _: StateIndex| all;
         let mut rng = Pcg64Mcg::seed_from_u64(0);
@@ -374,18 +380,7 @@ mod tests {
     #[test]
     fn ranks_a_candidate_by_the_steps_through_its_best_action() {
         let all = ActionMask::first(5);
-        let mut model = Model::new();
-        model.see(StateCode(0), 0);
-        for s in 0..3u64 {
-            for a in all.iter().filter(|&a| a != Action::Clean) {
-                let to = if a == Action::GoRight && s < 2 {
-                    s + 1
-                } else {
-                    s
-                };
-                model.observe(StateCode(s), a, &moved(to));
-            }
-        }
+        let model = line_with_clean_untried(all);
         let start = model.find(StateCode(0)).unwrap();
         let h = [6.0, 9.0, 6.0];
         let estimate = |i: StateIndex| h[model.state(i).code.0 as usize];

@@ -435,26 +435,27 @@ mod tests {
         assert_eq!(objects.fewest_steps(state(0)), 1);
     }
 
+    /// Teaches `objects` every pair of every reachable state of `grid`; the states.
+    fn learn_every_pair(grid: &Grid, objects: &mut ObjectsModel) -> Vec<State> {
+        let states: Vec<State> = grid.reachable_states().collect();
+        for s in &states {
+            for &a in grid.actions() {
+                let t = grid.transition(s, a);
+                let (from, to) = (grid.encode(s), grid.encode(&t.next));
+                let (failed, goal) = (t.status == Status::Failed, t.status == Status::Final);
+                objects.learn(from, a, to, failed, goal);
+            }
+        }
+        states
+    }
+
     /// On 3x1, the model of every pair of every reachable state counts the rules' own shortest
     /// route from each state (A*, `shortest_route`).
     #[test]
     fn learned_from_every_pair_it_counts_the_shortest_routes() {
         let grid = Grid::new(3, 1).unwrap();
         let mut objects = ObjectsModel::new(grid.cells());
-        let states: Vec<State> = grid.reachable_states().collect();
-        for s in &states {
-            for &a in grid.actions() {
-                let t = grid.transition(s, a);
-                let (from, to) = (grid.encode(s), grid.encode(&t.next));
-                objects.learn(
-                    from,
-                    a,
-                    to,
-                    t.status == Status::Failed,
-                    t.status == Status::Final,
-                );
-            }
-        }
+        let states = learn_every_pair(&grid, &mut objects);
         objects.recount();
         for s in states.iter().filter(|s| s.dirty != 0) {
             let by_rules = tabletop_grid::shortest_route(&grid, s, 1 << 20);
@@ -470,20 +471,7 @@ mod tests {
         let grid = Grid::new(3, 1).unwrap();
         let mut objects = ObjectsModel::new(grid.cells());
         objects.count_bound = 8;
-        let states: Vec<State> = grid.reachable_states().collect();
-        for s in &states {
-            for &a in grid.actions() {
-                let t = grid.transition(s, a);
-                let (from, to) = (grid.encode(s), grid.encode(&t.next));
-                objects.learn(
-                    from,
-                    a,
-                    to,
-                    t.status == Status::Failed,
-                    t.status == Status::Final,
-                );
-            }
-        }
+        let states = learn_every_pair(&grid, &mut objects);
         assert!(!objects.counts());
         objects.recount();
         let mut longer = 0;

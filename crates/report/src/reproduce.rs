@@ -244,7 +244,7 @@ pub struct MethodReport {
     pub restricted_explorations: MeanStd,
     /// Seeds whose greedy policy returns at least `SOLVED_RETURN` on average.
     pub seeds_solved: u32,
-    /// Seeds whose greedy return is within [`NEAR_OPTIMUM`] of the optimum's from the fixed
+    /// Seeds whose greedy return is within 0.05 (`NEAR_OPTIMUM`) of the optimum's from the fixed
     /// start (`None` where the search for the optimum passed its budget).
     pub seeds_near_optimum: Option<u32>,
     /// Seeds that reached the final state at least once in training, and the median first
