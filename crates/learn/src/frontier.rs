@@ -28,6 +28,10 @@ pub struct Frontier {
     touched: Vec<StateIndex>,
 }
 
+/// For a state and its candidate actions: the steps through the best of them and those that
+/// give them (`None`: no prediction, the state's estimate stands).
+pub type Through<'a> = dyn Fn(StateIndex, ActionMask) -> Option<(f64, ActionMask)> + 'a;
+
 /// Which state the explorer heads for.
 #[derive(Clone, Copy)]
 pub enum Target<'a> {
@@ -45,7 +49,7 @@ pub enum Target<'a> {
         /// Where a model predicts what untried actions do: for a state and its candidate
         /// actions, the steps from the state through the best of them (1 + the estimate after
         /// it) and those that give them, in place of the state's own estimate.
-        through: Option<&'a dyn Fn(StateIndex, ActionMask) -> Option<(f64, ActionMask)>>,
+        through: Option<&'a Through<'a>>,
         key: u64,
     },
 }

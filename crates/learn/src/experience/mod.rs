@@ -140,13 +140,12 @@ impl Experience {
         }
         // A shorter route predicted by the objects' model is progress, as a shorter route found
         // is: the settling clock starts again.
-        if let Some(steps) = self.objects.as_ref().and_then(|o| o.steps_to_goal(s)) {
-            if self.predicted.is_none_or(|fewest| steps < fewest) {
-                let first = self.predicted.is_none();
-                self.predicted = Some(steps);
-                if !first && self.route.is_some_and(|route| steps < route) {
-                    self.improved_at = self.episodes;
-                }
+        let predicted = self.objects.as_ref().and_then(|o| o.steps_to_goal(s));
+        if let Some(steps) = predicted.filter(|&p| self.predicted.is_none_or(|fewest| p < fewest)) {
+            let first = self.predicted.is_none();
+            self.predicted = Some(steps);
+            if !first && self.route.is_some_and(|route| steps < route) {
+                self.improved_at = self.episodes;
             }
         }
         // Settling: exploring is worth less the longer it has found nothing shorter; but while
@@ -155,7 +154,6 @@ impl Experience {
         self.exploring = true;
         if let (true, Some(route)) = (self.techniques.settle > 0.0, self.route) {
             let k = self.episodes.saturating_sub(self.improved_at) as f64;
-            let predicted = self.objects.as_ref().and_then(|o| o.steps_to_goal(s));
             let gain_to_walk = self.relaxed < RELAX_MAX && predicted.is_some_and(|p| p < route);
             self.exploring =
                 rng.random::<f64>() < (-k / self.techniques.settle).exp() || gain_to_walk;
@@ -174,12 +172,12 @@ impl Experience {
             record.ret += r as f64;
             record.steps += 1;
             let known = self.model.len();
-            if self.model.observe(s, a, &step) {
-                if let Some(objects) = &mut self.objects {
-                    let failed = step.info.status == Status::Failed;
-                    let goal = step.info.status == Status::Final;
-                    objects.learn(s, a, s_next, failed, goal);
-                }
+            if self.model.observe(s, a, &step)
+                && let Some(objects) = &mut self.objects
+            {
+                let failed = step.info.status == Status::Failed;
+                let goal = step.info.status == Status::Final;
+                objects.learn(s, a, s_next, failed, goal);
             }
             self.initialise_new(q, known, s_next, all, gamma);
 
