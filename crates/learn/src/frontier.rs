@@ -395,46 +395,44 @@ mod tests {
             clean.insert(Action::Clean);
             Some((steps, mask.intersect(clean)))
         };
-        let target = Target::Shortest {
+        let with_model = Target::Shortest {
             estimate: &estimate,
             weight: 1.0,
             through: Some(&through),
             key: 0,
         };
-        let mut afforded = |_: &Model, _: StateIndex| all;
-        let mut rng = Pcg64Mcg::seed_from_u64(0);
-        let mut frontier = Frontier::new();
-        let next = frontier.next(
-            &model,
-            start,
-            20,
-            all,
-            &mut afforded,
-            false,
-            target,
-            &mut rng,
-        );
-        assert_eq!(next, Some(Action::GoRight));
-        let one = model.find(StateCode(1)).unwrap();
-        let next = frontier.next(&model, one, 19, all, &mut afforded, false, target, &mut rng);
-        assert_eq!(next, Some(Action::Clean));
-        // Without the model's prediction, state 1 (1 + 9) loses to Clean here (0 + 6).
+        // Without the model's prediction, state 1 (1 + 9) loses to Clean at the start (0 + 6).
         let plain = Target::Shortest {
             estimate: &estimate,
             weight: 1.0,
             through: None,
             key: 0,
         };
-        let next = Frontier::new().next(
-            &model,
-            start,
-            20,
-            all,
-            &mut afforded,
-            false,
-            plain,
-            &mut rng,
+        let mut afforded = |_: &Model, _: StateIndex| all;
+        let mut rng = Pcg64Mcg::seed_from_u64(0);
+        let mut next = |frontier: &mut Frontier, state, left, target| {
+            frontier.next(
+                &model,
+                state,
+                left,
+                all,
+                &mut afforded,
+                false,
+                target,
+                &mut rng,
+            )
+        };
+        let mut frontier = Frontier::new();
+        assert_eq!(
+            next(&mut frontier, start, 20, with_model),
+            Some(Action::GoRight)
         );
+        let one = model.find(StateCode(1)).unwrap();
+        assert_eq!(
+            next(&mut frontier, one, 19, with_model),
+            Some(Action::Clean)
+        );
+        let next = next(&mut Frontier::new(), start, 20, plain);
         assert_eq!(next, Some(Action::Clean));
     }
 }

@@ -330,7 +330,6 @@ impl ObjectsModel {
                 });
             }
         }
-        self.counted = true;
     }
 }
 
