@@ -86,6 +86,7 @@ pub fn run(
     let (mut renderer, images) = (eyes.renderer.clone(), eyes.images);
     let mut scratch = tabletop_camera::Frame::default();
     let (mut sensing, sight) = AnyEnv::sensing(&loaded, 100, Some(eyes))?;
+    let mut network = model.moment_network()?;
     let (mut sensing_seconds, mut inference_seconds, mut render_seconds) = (0.0, 0.0, 0.0);
     for (seed, episode) in episodes.iter().enumerate() {
         let started = Instant::now();
@@ -105,7 +106,7 @@ pub fn run(
                     })
                     .collect();
                 let held = grid.decode_fields(state).held;
-                std::hint::black_box(model.frame_failure_probabilities(&seen, held)?);
+                std::hint::black_box(network.failure_probabilities(&seen, held));
             }
             inference_seconds += started.elapsed().as_secs_f64();
             let started = Instant::now();

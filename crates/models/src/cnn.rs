@@ -110,7 +110,7 @@ impl CnnConfig {
     }
 }
 
-fn conv_out(side: usize, kernel: usize, stride: usize) -> usize {
+pub(crate) fn conv_out(side: usize, kernel: usize, stride: usize) -> usize {
     if side < kernel {
         0
     } else {
@@ -147,42 +147,57 @@ pub fn camera_input(
     let planes = &mut out[start..];
     let plane = h * w;
     let mut channel = 0;
-    let block = |channel: usize, value: &dyn Fn(usize) -> f32, planes: &mut [f32]| {
+    // Generic, not `dyn`: the value read per pixel inlines into the pooling loop.
+    fn block(
+        (h, w, pool, width, scale): (usize, usize, usize, usize, f32),
+        out: &mut [f32],
+        value: impl Fn(usize) -> f32,
+    ) {
         for y in 0..h {
             for x in 0..w {
                 let mut sum = 0.0;
                 for dy in 0..pool {
+                    let row = (y * pool + dy) * width + x * pool;
                     for dx in 0..pool {
-                        sum += value((y * pool + dy) * width + x * pool + dx);
+                        sum += value(row + dx);
                     }
                 }
-                planes[channel * plane + y * w + x] = sum * scale;
+                out[y * w + x] = sum * scale;
             }
         }
-    };
+    }
+    let shape = (h, w, pool, width, scale);
     for input in &config.inputs {
         match input.as_str() {
             "depth" => {
-                block(channel, &|i| seen.depth[i] / far, planes);
+                block(
+                    shape,
+                    &mut planes[channel * plane..(channel + 1) * plane],
+                    |i| seen.depth[i] / far,
+                );
                 channel += 1;
             }
             "segmentation" => {
                 for class in 0..SEGMENT_CLASSES.len() as u16 {
                     let id = class + 1;
                     block(
-                        channel,
-                        &|i| {
+                        shape,
+                        &mut planes[channel * plane..(channel + 1) * plane],
+                        |i| {
                             let s = seen.segmentation[i];
                             (s == id || (id == 4 && s > 4)) as u8 as f32
                         },
-                        planes,
                     );
                     channel += 1;
                 }
             }
             _ => {
                 for c in 0..3 {
-                    block(channel, &|i| seen.rgb[3 * i + c] as f32 / 255.0, planes);
+                    block(
+                        shape,
+                        &mut planes[channel * plane..(channel + 1) * plane],
+                        |i| seen.rgb[3 * i + c] as f32 / 255.0,
+                    );
                     channel += 1;
                 }
             }
@@ -218,10 +233,10 @@ pub fn held_input(held: Option<Object>, out: &mut Vec<f32>) {
     out.extend_from_slice(&one_hot);
 }
 
-struct Conv {
-    weight: Tensor,
-    bias: Tensor,
-    stride: usize,
+pub(crate) struct Conv {
+    pub(crate) weight: Tensor,
+    pub(crate) bias: Tensor,
+    pub(crate) stride: usize,
 }
 
 impl Conv {
@@ -235,9 +250,9 @@ impl Conv {
 
 pub struct Cnn {
     config: CnnConfig,
-    towers: Vec<[Conv; 3]>,
-    hidden: candle_nn::Linear,
-    output: candle_nn::Linear,
+    pub(crate) towers: Vec<[Conv; 3]>,
+    pub(crate) hidden: candle_nn::Linear,
+    pub(crate) output: candle_nn::Linear,
 }
 
 impl Cnn {

@@ -47,6 +47,7 @@ mod features;
 mod frames;
 mod mlp;
 mod model;
+mod moment;
 mod online;
 mod params;
 mod physical;
@@ -62,6 +63,7 @@ pub use eval::{Confusion, Evaluation, evaluate};
 pub use frames::{CameraFrames, CameraSpec, FRAMES_FORMAT, FrameShard, IMAGE_KINDS};
 pub use mlp::MlpConfig;
 pub use model::{AffordanceModel, ModelInfo, ModelKind};
+pub use moment::MomentCnn;
 pub use online::{OnlineConfig, OnlineModel};
 pub use physical::{
     FramedDataset, PhysicalScore, frame_failure_probabilities, predict_rows, rules_rows,

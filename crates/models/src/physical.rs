@@ -292,12 +292,7 @@ pub fn frame_failure_probabilities(
     data: &FramedDataset<'_>,
     rows: &[usize],
 ) -> Result<Vec<f32>, ModelError> {
-    let cnn = model.cnn().ok_or_else(|| {
-        ModelError::Mismatch(format!(
-            "a {} model reads states, not frames",
-            model.kind().name()
-        ))
-    })?;
+    let cnn = model.frames_network()?;
     let mut out = Vec::with_capacity(rows.len());
     for chunk in rows.chunks(FRAME_BATCH) {
         let (cameras, held) = data.inputs(cnn.config(), chunk)?;
@@ -311,6 +306,21 @@ pub fn frame_failure_probabilities(
 }
 
 impl AffordanceModel {
+    /// A camera model's network ready for one moment at a time, as a physics step asks it.
+    pub fn moment_network(&self) -> Result<crate::MomentCnn, ModelError> {
+        crate::MomentCnn::of(self.frames_network()?)
+    }
+
+    /// The network of a camera model; an error for a model of the state.
+    pub(crate) fn frames_network(&self) -> Result<&crate::cnn::Cnn, ModelError> {
+        self.cnn().ok_or_else(|| {
+            ModelError::Mismatch(format!(
+                "a {} model reads states, not frames",
+                self.kind().name()
+            ))
+        })
+    }
+
     /// A camera model's probability that each action fails, from one moment's images of its
     /// cameras (in [`AffordanceModel::cameras`] order) and what the tool holds.
     pub fn frame_failure_probabilities(
@@ -318,12 +328,7 @@ impl AffordanceModel {
         seen: &[SeenImages<'_>],
         held: Option<tabletop_grid::Object>,
     ) -> Result<Vec<f32>, ModelError> {
-        let cnn = self.cnn().ok_or_else(|| {
-            ModelError::Mismatch(format!(
-                "a {} model reads states, not frames",
-                self.kind().name()
-            ))
-        })?;
+        let cnn = self.frames_network()?;
         let (cameras, held) = moment_inputs(cnn.config(), seen, held);
         let (xs, held) = cnn.tensors(1, cameras, held.to_vec())?;
         let p = candle_nn::ops::sigmoid(&cnn.logits(&xs, &held)?)?.to_vec2::<f32>()?;

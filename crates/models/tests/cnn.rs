@@ -164,6 +164,17 @@ fn one_moment_of_frames_gives_every_actions_probability() {
     let held = dataset.grid.decode_fields(dataset.rows[7].state).held;
     let for_held = model.frame_failure_probabilities(&seen, held).unwrap();
     assert_eq!(rows[0], for_held[dataset.rows[7].action.index()]);
+    // The moment's pass without a graph gives the graph's probabilities, row after row.
+    let mut moment = model.moment_network().unwrap();
+    for row in [0, 7, 31, 150] {
+        let seen = data.seen(row).unwrap();
+        let held = dataset.grid.decode_fields(dataset.rows[row].state).held;
+        let graph = model.frame_failure_probabilities(&seen, held).unwrap();
+        let fast = moment.failure_probabilities(&seen, held);
+        for (g, f) in graph.iter().zip(fast) {
+            assert!((g - f).abs() < 1e-5, "row {row}: graph {g}, moment {f}");
+        }
+    }
     // A state model's question is refused with what a cnn needs.
     let e = model
         .failure_probabilities(&[(dataset.rows[0].state, Action::from_index(0).unwrap())])

@@ -11,7 +11,9 @@ use std::sync::Arc;
 use anyhow::{Result, bail};
 use tabletop_grid::{ActionMask, Affordances, Grid, StateCode};
 use tabletop_learn::{AffordanceSource, AffordanceSpec, Method};
-use tabletop_models::{AffordanceModel, ModelKind, OnlineConfig, OnlineModel, SeenImages};
+use tabletop_models::{
+    AffordanceModel, ModelKind, MomentCnn, OnlineConfig, OnlineModel, SeenImages,
+};
 
 use tabletop_camera::Images;
 use tabletop_learn::stream_seed;
@@ -123,6 +125,8 @@ impl Brain {
 
 pub struct CameraAffordances {
     brain: Brain,
+    /// The brain's network for one moment at a time, made again after it learns.
+    moment: MomentCnn,
     sight: SharedSight,
     grid: Grid,
     /// The answer for the frames of render `serial`.
@@ -144,8 +148,13 @@ impl CameraAffordances {
     }
 
     fn with(brain: Brain, sight: SharedSight, grid: Grid) -> CameraAffordances {
+        let moment = brain
+            .model()
+            .moment_network()
+            .expect("a camera source is made of a camera model");
         CameraAffordances {
             brain,
+            moment,
             sight,
             grid,
             current: None,
@@ -168,6 +177,10 @@ impl CameraAffordances {
             if updated {
                 // The frames in sight are judged anew by the updated network.
                 self.current = None;
+                self.moment = online
+                    .model()
+                    .moment_network()
+                    .expect("an online model stays a camera model");
             }
         }
     }
@@ -185,11 +198,8 @@ impl CameraAffordances {
         }
         let seen: Vec<SeenImages<'_>> = sight.frames.iter().map(seen_images).collect();
         let held = self.grid.decode_fields(state).held;
-        let model = self.brain.model();
-        let p = model
-            .frame_failure_probabilities(&seen, held)
-            .expect("a camera model answers on the frames of its own cameras");
-        let threshold = model.info.threshold;
+        let p = self.moment.failure_probabilities(&seen, held);
+        let threshold = self.brain.model().info.threshold;
         let mut mask = ActionMask::default();
         for &action in self.grid.actions() {
             if p.get(action.index()).is_none_or(|&p| p < threshold) {
@@ -261,6 +271,7 @@ impl Affordances for CameraAffordances {
         self.current = None;
         if let Brain::Online(online) = &mut self.brain {
             **online = OnlineModel::from_bytes(&bytes[8 + len..]).map_err(|e| e.to_string())?;
+            self.moment = online.model().moment_network().map_err(|e| e.to_string())?;
         }
         Ok(())
     }
