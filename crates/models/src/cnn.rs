@@ -178,18 +178,26 @@ pub fn camera_input(
                 channel += 1;
             }
             "segmentation" => {
-                for class in 0..SEGMENT_CLASSES.len() as u16 {
-                    let id = class + 1;
-                    block(
-                        shape,
-                        &mut planes[channel * plane..(channel + 1) * plane],
-                        |i| {
-                            let s = seen.segmentation[i];
-                            (s == id || (id == 4 && s > 4)) as u8 as f32
-                        },
-                    );
-                    channel += 1;
+                // Every class's plane in one pass: ids 1, 2, 3, and 4 on (the arm's links).
+                const CLASSES: usize = SEGMENT_CLASSES.len();
+                let planes = &mut planes[channel * plane..(channel + CLASSES) * plane];
+                for y in 0..h {
+                    for x in 0..w {
+                        let mut counts = [0.0f32; CLASSES];
+                        for dy in 0..pool {
+                            let row = (y * pool + dy) * width + x * pool;
+                            for &id in &seen.segmentation[row..row + pool] {
+                                if id > 0 {
+                                    counts[(id as usize).min(CLASSES) - 1] += 1.0;
+                                }
+                            }
+                        }
+                        for (class, count) in counts.into_iter().enumerate() {
+                            planes[class * plane + y * w + x] = count * scale;
+                        }
+                    }
                 }
+                channel += CLASSES;
             }
             _ => {
                 for c in 0..3 {
@@ -338,5 +346,65 @@ impl Cnn {
             })
             .collect::<Result<Vec<_>, _>>()?;
         Ok((xs, Tensor::from_vec(held, (rows, 3), &Device::Cpu)?))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 4×2 image pooled by 2 into 2×1, by hand: depth over far = 2 m, each segment class's
+    /// share of its block (the ids 4 and 7 both the arm's), RGB over 255.
+    #[test]
+    fn a_cameras_images_pool_into_its_channels_by_hand() {
+        let camera = CameraSpec {
+            name: "front".into(),
+            width: 4,
+            height: 2,
+            images: vec!["depth".into(), "segmentation".into(), "rgb".into()],
+            config: serde_json::json!({ "far": 2.0 }),
+        };
+        let mut config = CnnConfig::new(
+            vec![camera.clone()],
+            vec!["depth".into(), "segmentation".into(), "rgb".into()],
+        );
+        config.pool = 2;
+        let depth = [1.0, 2.0, 0.5, 0.5, 1.0, 0.0, 1.5, 1.5];
+        let segmentation = [1, 1, 2, 0, 4, 7, 3, 3];
+        let rgb: Vec<u8> = (0..8).flat_map(|i| [i * 10, 0, 255]).collect();
+        let seen = SeenImages {
+            rgb: &rgb,
+            depth: &depth,
+            segmentation: &segmentation,
+        };
+        let mut out = Vec::new();
+        camera_input(&config, &camera, seen, &mut out);
+        // Blocks: pixels 0, 1, 4, 5 on the left and 2, 3, 6, 7 on the right.
+        let expected = [
+            [
+                (1.0 + 2.0 + 1.0 + 0.0) / 2.0 / 4.0,
+                (0.5 + 0.5 + 1.5 + 1.5) / 2.0 / 4.0,
+            ],
+            [0.5, 0.0],  // table (id 1)
+            [0.0, 0.25], // cup (2)
+            [0.0, 0.5],  // sponge (3)
+            [0.5, 0.0],  // the arm (4 and 7)
+            [
+                (0.0 + 10.0 + 40.0 + 50.0) / 255.0 / 4.0,
+                (20.0 + 30.0 + 60.0 + 70.0) / 255.0 / 4.0,
+            ],
+            [0.0, 0.0],
+            [1.0, 1.0],
+        ];
+        assert_eq!(out.len(), expected.len() * 2);
+        for (channel, pair) in expected.iter().enumerate() {
+            for (x, &v) in pair.iter().enumerate() {
+                let got = out[channel * 2 + x];
+                assert!(
+                    (got - v).abs() < 1e-6,
+                    "channel {channel}, x {x}: {got} against {v}"
+                );
+            }
+        }
     }
 }

@@ -10,18 +10,14 @@ use tabletop_grid::{Action, Object};
 use crate::cnn::{Cnn, CnnConfig, SeenImages, conv_out, moment_inputs};
 use crate::error::ModelError;
 
-/// Output channels a convolution's innermost loop works on at once, in registers.
-const LANES: usize = 8;
-
 /// One convolution (no padding) followed by ReLU.
 struct Conv {
     inputs: usize,
     outputs: usize,
     kernel: usize,
     stride: usize,
-    /// `[inputs × kernel × kernel][outputs padded to LANES]`.
+    /// `[outputs][inputs × kernel × kernel]`, as candle keeps it.
     weight: Vec<f32>,
-    /// Padded to LANES.
     bias: Vec<f32>,
 }
 
@@ -39,8 +35,9 @@ pub struct MomentCnn {
     towers: Vec<[Conv; 3]>,
     hidden: Dense,
     output: Dense,
-    /// Reused between calls: two feature maps, the flattened features, the hidden layer.
-    scratch: [Vec<f32>; 4],
+    /// Reused between calls: two feature maps, the flattened features, the hidden layer, a
+    /// convolution's patches.
+    scratch: [Vec<f32>; 5],
 }
 
 fn floats(t: &Tensor) -> Result<Vec<f32>, ModelError> {
@@ -50,58 +47,75 @@ fn floats(t: &Tensor) -> Result<Vec<f32>, ModelError> {
 impl Conv {
     fn of(conv: &crate::cnn::Conv) -> Result<Conv, ModelError> {
         let (outputs, inputs, kernel, _) = conv.weight.dims4()?;
-        let w = floats(&conv.weight)?;
-        let taps = inputs * kernel * kernel;
-        let padded = outputs.div_ceil(LANES) * LANES;
-        let mut weight = vec![0.0; taps * padded];
-        for o in 0..outputs {
-            for t in 0..taps {
-                weight[t * padded + o] = w[o * taps + t];
-            }
-        }
-        let mut bias = floats(&conv.bias)?;
-        bias.resize(padded, 0.0);
         Ok(Conv {
             inputs,
             outputs,
             kernel,
             stride: conv.stride,
-            weight,
-            bias,
+            weight: floats(&conv.weight)?,
+            bias: floats(&conv.bias)?,
         })
     }
 
-    /// `y = relu(conv(x) + b)` on a `[inputs, h, w]` map into `[outputs, h', w']`; returns
-    /// `(h', w')`.
-    fn forward(&self, x: &[f32], (h, w): (usize, usize), y: &mut Vec<f32>) -> (usize, usize) {
+    /// `y = relu(conv(x) + b)` on a `[inputs, h, w]` map into `[outputs, h', w']`: the input's
+    /// patches laid out as columns (`patches`, `[taps][positions]`), then one matrix product
+    /// `weight · patches`; returns `(h', w')`.
+    fn forward(
+        &self,
+        x: &[f32],
+        (h, w): (usize, usize),
+        patches: &mut Vec<f32>,
+        y: &mut Vec<f32>,
+    ) -> (usize, usize) {
         let (k, s, n) = (self.kernel, self.stride, self.outputs);
-        let padded = self.bias.len();
         let (oh, ow) = (conv_out(h, k, s), conv_out(w, k, s));
-        y.clear();
-        y.resize(n * oh * ow, 0.0);
-        for oy in 0..oh {
-            for ox in 0..ow {
-                for first in (0..n).step_by(LANES) {
-                    let mut acc: [f32; LANES] =
-                        self.bias[first..first + LANES].try_into().expect("padded");
-                    for c in 0..self.inputs {
-                        for ky in 0..k {
-                            let row = &x[c * h * w + (oy * s + ky) * w + ox * s..][..k];
-                            let tap = (c * k + ky) * k;
-                            for (kx, &v) in row.iter().enumerate() {
-                                let at = (tap + kx) * padded + first;
-                                let wt: &[f32; LANES] =
-                                    self.weight[at..at + LANES].try_into().expect("padded");
-                                for j in 0..LANES {
-                                    acc[j] += v * wt[j];
-                                }
-                            }
+        let (positions, taps) = (oh * ow, self.inputs * k * k);
+        patches.clear();
+        patches.resize(taps * positions, 0.0);
+        for c in 0..self.inputs {
+            for ky in 0..k {
+                for kx in 0..k {
+                    let tap = (c * k + ky) * k + kx;
+                    let column = &mut patches[tap * positions..][..positions];
+                    for oy in 0..oh {
+                        let row = &x[c * h * w + (oy * s + ky) * w + kx..];
+                        for ox in 0..ow {
+                            column[oy * ow + ox] = row[ox * s];
                         }
                     }
-                    for (j, &a) in acc.iter().enumerate().take(n - first) {
-                        y[(first + j) * oh * ow + oy * ow + ox] = a.max(0.0);
-                    }
                 }
+            }
+        }
+        y.clear();
+        y.resize(n * positions, 0.0);
+        // SAFETY: `y` is `[n][positions]`, `weight` `[n][taps]` and `patches` `[taps][positions]`,
+        // all row-major with the strides given; gemm reads and writes only within them.
+        unsafe {
+            gemm::gemm(
+                n,
+                positions,
+                taps,
+                y.as_mut_ptr(),
+                1,
+                positions as isize,
+                false,
+                self.weight.as_ptr(),
+                1,
+                taps as isize,
+                patches.as_ptr(),
+                1,
+                positions as isize,
+                0.0,
+                1.0,
+                false,
+                false,
+                false,
+                gemm::Parallelism::None,
+            );
+        }
+        for (out, &b) in y.chunks_mut(positions).zip(&self.bias) {
+            for v in out {
+                *v = (*v + b).max(0.0);
             }
         }
         (oh, ow)
@@ -171,12 +185,12 @@ impl MomentCnn {
         held: Option<Object>,
     ) -> [f32; Action::ALL.len()] {
         let (cameras, held) = moment_inputs(&self.config, seen, held);
-        let [a, b, features, hidden] = &mut self.scratch;
+        let [a, b, features, hidden, patches] = &mut self.scratch;
         features.clear();
         for ((tower, x), &size) in self.towers.iter().zip(&cameras).zip(&self.cnn_inputs) {
-            let size = tower[0].forward(x, size, a);
-            let size = tower[1].forward(a, size, b);
-            tower[2].forward(b, size, a);
+            let size = tower[0].forward(x, size, patches, a);
+            let size = tower[1].forward(a, size, patches, b);
+            tower[2].forward(b, size, patches, a);
             features.extend_from_slice(a);
         }
         features.extend_from_slice(&held);
