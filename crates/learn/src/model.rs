@@ -21,6 +21,14 @@ pub struct Known {
     pub failed: ActionMask,
     /// Tried actions whose step ended the episode (failed or final).
     pub terminal: ActionMask,
+    /// Tried actions that failed on one try and not on another: a world that varies (the
+    /// physics' draws) decides them, not the state. The outcome kept is the first.
+    pub varied: ActionMask,
+    /// Per action: the times it was tried here and the times it failed (saturating).
+    tries: [u16; 7],
+    fails: [u16; 7],
+    /// Per action: the reward of its last failure here (what a varied pair risks).
+    fail_reward: [f32; 7],
     /// Per tried action: the successor and the reward.
     next: [StateIndex; 7],
     reward: [f32; 7],
@@ -32,6 +40,18 @@ impl Known {
     /// Tried here and seen not to fail.
     pub fn safe(&self) -> ActionMask {
         ActionMask::from_bits(self.tried.bits() & !self.failed.bits())
+    }
+
+    /// For a pair whose outcome kept is safe but that has also failed here: the share of its
+    /// tries that failed and the reward of a failure, what planning weighs its value with.
+    pub fn failure_risk(&self, action: Action) -> Option<(f32, f32)> {
+        let i = action.index();
+        (self.varied.contains(action) && !self.failed.contains(action)).then(|| {
+            (
+                self.fails[i] as f32 / self.tries[i] as f32,
+                self.fail_reward[i],
+            )
+        })
     }
 
     /// What `action` did here: (reward, successor, terminal), if it was tried.
@@ -56,6 +76,8 @@ pub struct Model {
     goal_found: bool,
     /// Tried pairs, counted as they are added.
     pairs: usize,
+    /// Some pair has both failed and not.
+    varies: bool,
     /// Per action: the states where it was tried, and those where it failed.
     tried_by_action: [u32; 7],
     failed_by_action: [u32; 7],
@@ -91,6 +113,11 @@ impl Model {
         (self.failed_by_action[i] as f64 + 1.0) / (self.tried_by_action[i] as f64 + 2.0)
     }
 
+    /// Some pair has both failed and not: the world varies between tries.
+    pub fn varies(&self) -> bool {
+        self.varies
+    }
+
     /// Some step has reached a final state.
     pub fn goal_found(&self) -> bool {
         self.goal_found
@@ -119,6 +146,10 @@ impl Model {
                 tried: ActionMask::EMPTY,
                 failed: ActionMask::EMPTY,
                 terminal: ActionMask::EMPTY,
+                varied: ActionMask::EMPTY,
+                tries: [0; 7],
+                fails: [0; 7],
+                fail_reward: [0.0; 7],
                 next: [0; 7],
                 reward: [0.0; 7],
                 predecessors: Vec::new(),
@@ -174,10 +205,21 @@ impl Model {
         let from = self.see(state, 0);
         let depth = self.states[from as usize].depth + 1;
         let to = self.see(step.observation, depth);
-        if self.states[from as usize].tried.contains(action) {
+        let known = &mut self.states[from as usize];
+        let failed = step.info.status == Status::Failed;
+        let i = action.index();
+        known.tries[i] = known.tries[i].saturating_add(1);
+        known.fails[i] = known.fails[i].saturating_add(failed as u16);
+        if failed {
+            known.fail_reward[i] = step.reward;
+        }
+        if known.tried.contains(action) {
+            if known.failed.contains(action) != failed {
+                known.varied.insert(action);
+                self.varies = true;
+            }
             return false;
         }
-        let i = action.index();
         self.pairs += 1;
         self.tried_by_action[i] += 1;
         self.failed_by_action[i] += (step.info.status == Status::Failed) as u32;
@@ -227,7 +269,9 @@ impl Model {
         to_goal
     }
 
-    /// `afforded` corrected by experience: a pair seen safe is afforded, one seen to fail is not.
+    /// `afforded` corrected by experience: a pair seen safe is afforded, one seen to fail is not;
+    /// one seen both ways (the world varies) is left to `afforded`, a source that may see the
+    /// moment.
     #[inline]
     pub fn correct(&self, code: StateCode, afforded: ActionMask) -> ActionMask {
         match self.get(code) {
@@ -239,12 +283,16 @@ impl Model {
     /// [`Model::correct`] for a known state.
     #[inline]
     pub fn correct_known(k: &Known, afforded: ActionMask) -> ActionMask {
-        ActionMask::from_bits((afforded.bits() | k.tried.bits()) & !k.failed.bits())
+        let settled = k.tried.bits() & !k.varied.bits();
+        let safe = settled & !k.failed.bits();
+        ActionMask::from_bits((afforded.bits() | safe) & !(settled & k.failed.bits()))
     }
 
     /// The model as bytes (little-endian): per known state in index order its code, depth,
-    /// tried, failed and terminal masks, then per tried action its successor's index and reward;
-    /// last, whether the goal was found. Predecessors are rebuilt on reading.
+    /// tried, failed and terminal masks, then per tried action its successor's index, its reward,
+    /// `u16` tries and failures, and for a safe pair that has also failed, the `f32` reward of a
+    /// failure; last, whether the goal was found. Predecessors are rebuilt on
+    /// reading.
     pub fn write_to(&self, out: &mut Vec<u8>) {
         out.extend_from_slice(&(self.states.len() as u64).to_le_bytes());
         for k in &self.states {
@@ -252,19 +300,27 @@ impl Model {
             out.extend_from_slice(&k.depth.to_le_bytes());
             out.extend_from_slice(&[k.tried.bits(), k.failed.bits(), k.terminal.bits()]);
             for a in k.tried.iter() {
-                out.extend_from_slice(&k.next[a.index()].to_le_bytes());
-                out.extend_from_slice(&k.reward[a.index()].to_le_bytes());
+                let i = a.index();
+                out.extend_from_slice(&k.next[i].to_le_bytes());
+                out.extend_from_slice(&k.reward[i].to_le_bytes());
+                out.extend_from_slice(&k.tries[i].to_le_bytes());
+                out.extend_from_slice(&k.fails[i].to_le_bytes());
+                if k.failure_risk(a).is_some() {
+                    out.extend_from_slice(&k.fail_reward[i].to_le_bytes());
+                }
             }
         }
         out.push(self.goal_found as u8);
     }
 
     /// Reads what [`Model::write_to`] wrote, from the front of `bytes`; returns the model and the
-    /// bytes after it. `actions` is the table's action count, `state_count` its number of codes.
+    /// bytes after it. `actions` is the table's action count, `state_count` its number of codes;
+    /// without `counts`, bytes written before tries were counted (each pair then counts once).
     pub fn read_from(
         bytes: &[u8],
         actions: usize,
         state_count: u64,
+        counts: bool,
     ) -> Result<(Model, &[u8]), String> {
         let mut r = Reader(bytes);
         let count = r.u64()?;
@@ -314,6 +370,26 @@ impl Model {
                 if !reward.is_finite() {
                     return Err(format!("state {code} has a non-finite reward"));
                 }
+                let (tries, fails) = match counts {
+                    true => (r.u16()?, r.u16()?),
+                    false => (1, failed.contains(a) as u16),
+                };
+                if tries == 0 || fails > tries || (failed.contains(a) && fails == 0) {
+                    return Err(format!("state {code} has counts that contradict its masks"));
+                }
+                if fails != 0 && fails != tries {
+                    known.varied.insert(a);
+                    model.varies = true;
+                }
+                (known.tries[a.index()], known.fails[a.index()]) = (tries, fails);
+                if failed.contains(a) {
+                    known.fail_reward[a.index()] = reward;
+                } else if known.failure_risk(a).is_some() {
+                    known.fail_reward[a.index()] = f32::from_bits(r.u32()?);
+                    if !known.fail_reward[a.index()].is_finite() {
+                        return Err(format!("state {code} has a non-finite reward"));
+                    }
+                }
                 known.next[a.index()] = to;
                 known.reward[a.index()] = reward;
                 successors.push((i, a, to));
@@ -351,6 +427,10 @@ impl<'a> Reader<'a> {
         let (head, rest) = self.0.split_at(n);
         self.0 = rest;
         Ok(head)
+    }
+
+    pub fn u16(&mut self) -> Result<u16, String> {
+        Ok(u16::from_le_bytes(self.take(2)?.try_into().unwrap()))
     }
 
     pub fn u32(&mut self) -> Result<u32, String> {
@@ -421,13 +501,47 @@ mod tests {
             [Action::PickUp, Action::GoLeft].into_iter().collect()
         );
 
+        // Clean in 11 failed first; seen safe once, it is varied: the label decides it now.
+        let safe_clean = step(13, -0.01, Status::Running);
+        assert!(!m.observe(StateCode(11), Action::Clean, &safe_clean));
+        let k = m.get(StateCode(11)).unwrap();
+        assert_eq!(k.varied, [Action::Clean].into_iter().collect());
+        assert_eq!(k.failure_risk(Action::Clean), None);
+        assert!(m.correct(StateCode(11), afforded).contains(Action::Clean));
+        assert!(
+            !m.correct(StateCode(11), ActionMask::EMPTY)
+                .contains(Action::Clean)
+        );
+        // GoRight in 10, safe twice, fails once: planning weighs its 1 failure in 3 tries.
+        assert!(!m.observe(
+            StateCode(10),
+            Action::GoRight,
+            &step(10, -1.0, Status::Failed)
+        ));
+        let k = m.get(StateCode(10)).unwrap();
+        assert_eq!(k.failure_risk(Action::GoRight), Some((1.0 / 3.0, -1.0)));
+        assert_eq!(k.safe(), [Action::GoRight].into_iter().collect());
+        // The same outcome again varies nothing.
+        assert!(!m.observe(StateCode(11), Action::PickUp, &step(12, 1.0, Status::Final)));
+        assert!(
+            !m.get(StateCode(11))
+                .unwrap()
+                .varied
+                .contains(Action::PickUp)
+        );
+
         let mut bytes = Vec::new();
         m.write_to(&mut bytes);
         bytes.push(42);
-        let (back, rest) = Model::read_from(&bytes, 5, 1536).unwrap();
+        let (back, rest) = Model::read_from(&bytes, 5, 1536, true).unwrap();
         assert_eq!(back, m);
         assert_eq!(rest, &[42]);
-        assert!(Model::read_from(&bytes[..bytes.len() - 3], 5, 1536).is_err());
-        assert!(Model::read_from(&bytes, 5, 11).is_err());
+        assert!(Model::read_from(&bytes[..bytes.len() - 3], 5, 1536, true).is_err());
+        assert!(Model::read_from(&bytes, 5, 11, true).is_err());
+        let risk = back
+            .get(StateCode(10))
+            .unwrap()
+            .failure_risk(Action::GoRight);
+        assert_eq!(risk, Some((1.0 / 3.0, -1.0)));
     }
 }

@@ -160,7 +160,9 @@ impl Sweeper {
     }
 }
 
-/// `R + γ max_{a ∈ allowed(S')} Q(S', a)`, or `R` when the pair ends the episode.
+/// `R + γ max_{a ∈ allowed(S')} Q(S', a)`, or `R` when the pair ends the episode; for a pair
+/// that has also failed, on a share p of its tries, `(1 − p)` of that and `p` of the failure's
+/// reward: the outcomes a varied world gives, weighed as seen.
 #[inline]
 fn target<P: Allowed + ?Sized>(
     q: &QTable,
@@ -170,20 +172,23 @@ fn target<P: Allowed + ?Sized>(
     state: StateIndex,
     action: Action,
 ) -> f32 {
-    let (r, next, terminal) = model
-        .state(state)
-        .outcome(action)
-        .expect("only tried pairs are planned");
-    if terminal {
-        return r;
+    let known = model.state(state);
+    let (r, next, terminal) = known.outcome(action).expect("only tried pairs are planned");
+    let value = if terminal {
+        r
+    } else {
+        let row = q.row(model.state(next).code);
+        let max = allowed
+            .allowed(model, next)
+            .iter()
+            .map(|a| row[a.index()])
+            .fold(f32::NEG_INFINITY, f32::max);
+        r + gamma * if max.is_finite() { max } else { 0.0 }
+    };
+    match known.failure_risk(action) {
+        Some((p, failure)) => (1.0 - p) * value + p * failure,
+        None => value,
     }
-    let row = q.row(model.state(next).code);
-    let max = allowed
-        .allowed(model, next)
-        .iter()
-        .map(|a| row[a.index()])
-        .fold(f32::NEG_INFINITY, f32::max);
-    r + gamma * if max.is_finite() { max } else { 0.0 }
 }
 
 #[cfg(test)]
@@ -220,6 +225,27 @@ mod tests {
         sweeper.plan(1, &mut q, &model, &mut all, 0.5, 0.9);
         assert!((q.get(s0, Action::GoRight) - 0.22).abs() < 1e-7);
         assert!(sweeper.is_empty());
+    }
+
+    /// The same two states, GoRight having also failed once in three tries (reward −1): with
+    /// Q(s1, Clean) = 0.5, γ = 0.9, by hand its target is
+    /// (2/3)·(−0.01 + 0.9·0.5) + (1/3)·(−1) = 0.29333 − 0.33333 = −0.04.
+    #[test]
+    fn a_pair_that_also_fails_backs_up_both_outcomes_by_hand() {
+        let grid = Grid::new(3, 1).unwrap();
+        let mut q = QTable::new(&grid, u64::MAX);
+        let mut model = Model::new();
+        let (s0, s1) = (StateCode(3), StateCode(4));
+        model.see(s0, 0);
+        let safe = step(4, -0.01, Status::Running);
+        model.observe(s0, Action::GoRight, &safe);
+        model.observe(s0, Action::GoRight, &safe);
+        model.observe(s0, Action::GoRight, &step(4, -1.0, Status::Failed));
+        model.observe(s1, Action::Clean, &step(9, 1.0, Status::Final));
+        *q.value_mut(s1, Action::Clean) = 0.5;
+        let i0 = model.find(s0).unwrap();
+        let t = target(&q, &model, &mut all, 0.9, i0, Action::GoRight);
+        assert!((t - -0.04).abs() < 1e-6, "{t}");
     }
 
     #[test]

@@ -16,10 +16,12 @@ use crate::planning::Sweeper;
 /// (version 5) `u64` episodes begun, `u64` the episode the route was found or last got shorter
 /// in (what settling weighs); (version 6) `u32` the fewest steps the objects' model has
 /// predicted from an episode's start (`u32::MAX`: none); last, the CRC-32 of everything before
-/// it. Version 1 (no estimate), 2 (no relaxing), 3 (no route: a resumed run then missed the
-/// first route that got shorter), 4 (no episode counts: a resumed settling run counts from the
-/// resume) and 5 (no prediction: a resumed run takes its first one as new) are read.
-pub const EXPERIENCE_VERSION: u32 = 6;
+/// it. Version 7 adds the model's varied pairs. Version 1 (no estimate), 2 (no relaxing), 3 (no
+/// route: a resumed run then missed the first route that got shorter), 4 (no episode counts: a
+/// resumed settling run counts from the resume), 5 (no prediction: a resumed run takes its first
+/// one as new) and 6 (no varied pairs: a resumed run on a varied world forgets which pairs its
+/// draws decide) are read.
+pub const EXPERIENCE_VERSION: u32 = 7;
 const EXPERIENCE_MAGIC: &[u8; 8] = b"TTEXPERI";
 
 impl Experience {
@@ -90,8 +92,9 @@ impl Experience {
                 grid.height()
             ));
         }
-        let (model, rest) = Model::read_from(r.0, grid.action_count(), grid.state_count())
-            .map_err(|e| format!("the model is corrupt: {e}"))?;
+        let (model, rest) =
+            Model::read_from(r.0, grid.action_count(), grid.state_count(), version >= 7)
+                .map_err(|e| format!("the model is corrupt: {e}"))?;
         let mut r = Reader(rest);
         let count = r.u64()?;
         // Version 1 ends with the queue; version 2 adds the steps estimate after it.

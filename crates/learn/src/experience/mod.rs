@@ -10,7 +10,7 @@ use tabletop_grid::{Action, ActionMask, Affordances, Env, Grid, StateCode, Statu
 use crate::episode::{EpisodeRecord, Observer, Outcome};
 use crate::frontier::{Frontier, Target, pick};
 use crate::heuristic::StepsEstimate;
-use crate::model::{Model, StateIndex};
+use crate::model::{Known, Model, StateIndex};
 use crate::objects::{ObjectsModel, Prediction};
 use crate::planning::Sweeper;
 use crate::policy::{Choice, EpsilonGreedy, Mode};
@@ -40,6 +40,9 @@ pub struct Experience {
     frontier: Frontier,
     /// The steps of the shortest known route from this episode's start, once the goal is known.
     route: Option<u32>,
+    /// What the search for a better route is bounded by: the known route's steps, or in a world
+    /// where it also fails at times, the steps of a route that never fails worth as much.
+    bound: Option<u32>,
     /// The learned steps-to-goal estimate that guides the search for shorter routes, the number
     /// of states with a known route it was fitted on, and how many fits there have been.
     estimate: Option<StepsEstimate>,
@@ -84,6 +87,7 @@ impl Experience {
             traces: Traces::new(),
             frontier: Frontier::new(),
             route: None,
+            bound: None,
             estimate: None,
             fitted_on: 0,
             fits: 0,
@@ -130,6 +134,9 @@ impl Experience {
         if self.guided() && self.model.goal_found() {
             self.refit(env.grid(), s);
         }
+        self.bound = self
+            .route
+            .map(|route| self.worth_in_steps(q, s, route, gamma));
         if self.techniques.objects_model {
             let cells = env.grid().cells();
             let model = &self.model;
@@ -216,6 +223,26 @@ impl Experience {
             }
             s = s_next;
         }
+    }
+
+    /// The known route's worth from `start` in the steps of a route that never fails: its
+    /// steps in a world that does not vary; where it does, the steps k with
+    /// V(k) = max_a Q(start, a) over the pairs seen safe there (planning weighs each pair's
+    /// failures), at least the route's.
+    fn worth_in_steps(&self, q: &QTable, start: StateCode, route: u32, gamma: f32) -> u32 {
+        if !self.model.varies() {
+            return route;
+        }
+        let Some(known) = self.model.get(start) else {
+            return route;
+        };
+        let row = q.row(start);
+        let value = known
+            .safe()
+            .iter()
+            .map(|a| row[a.index()])
+            .fold(f32::NEG_INFINITY, f32::max);
+        steps_worth(value, gamma).clamp(route, self.max_steps)
     }
 
     fn guided(&self) -> bool {
@@ -344,10 +371,9 @@ impl Experience {
                     Some((Target::Deepest, self.max_steps, mode == Mode::Adaptive)),
                     None,
                 ],
-                (true, Some(route))
-                    if self.guided() && self.estimate.is_some() && self.exploring =>
-                {
-                    [shortest(route.min(self.max_steps), false), None]
+                (true, Some(_)) if self.guided() && self.estimate.is_some() && self.exploring => {
+                    let bound = self.bound.unwrap_or(self.max_steps);
+                    [shortest(bound.min(self.max_steps), false), None]
                 }
                 _ => [None, None],
             };
@@ -498,6 +524,29 @@ fn least_failing(model: &Model, mask: ActionMask) -> ActionMask {
     out
 }
 
+/// Sweeps at most of the consolidated values in a varied world (they only lower values; a route
+/// of k steps settles in about k).
+const CONSOLIDATE_SWEEPS: usize = 1000;
+
+/// The value of a route of `k` steps that never fails: γ^(k−1)·1 − 0.01·(1 − γ^(k−1))/(1 − γ),
+/// the paper's rewards (the loop value plus what the goal adds).
+fn route_value(k: u32, gamma: f32) -> f32 {
+    let loop_value = loop_value(gamma);
+    gamma.powi(k as i32 - 1) * (1.0 - loop_value) + loop_value
+}
+
+/// The inverse of [`route_value`], rounded down: the steps of a route that never fails worth
+/// `value` (`u32::MAX` at or below the loop value).
+fn steps_worth(value: f32, gamma: f32) -> u32 {
+    let loop_value = loop_value(gamma);
+    if !(value > loop_value) {
+        return u32::MAX;
+    }
+    // A thousandth of a step's tolerance: V(k) read back gives k, not k − 1, in f32.
+    let k = 1.0 + (((value - loop_value) / (1.0 - loop_value)).ln() / gamma.ln()).max(0.0);
+    (k + 1e-3).min(u32::MAX as f32) as u32
+}
+
 /// The value of taking the paper's step reward (−0.01) forever: `r/(1 − γ)`.
 fn loop_value(gamma: f32) -> f32 {
     -0.01 / (1.0 - gamma)
@@ -516,18 +565,95 @@ impl Experience {
         let loop_value = loop_value(gamma);
         let value = |k: u32| match k {
             u32::MAX => loop_value,
-            k => gamma.powi(k as i32 - 1) * (1.0 - loop_value) + loop_value,
+            k => route_value(k, gamma),
         };
-        for i in 0..model.len() as StateIndex {
-            let known = model.state(i);
-            for a in ActionMask::first(q.action_count()).iter() {
-                let v = match known.outcome(a) {
-                    None => -1.0,
-                    Some((r, _, true)) => r,
-                    Some((r, next, false)) => r + gamma * value(to_goal[next as usize]),
-                };
-                *q.value_mut(known.code, a) = v;
+        let mut v: Vec<f32> = to_goal.iter().map(|&k| value(k)).collect();
+        let all = ActionMask::first(q.action_count());
+        let pair = |v: &[f32], known: &Known, a: Action| {
+            let value = match known.outcome(a) {
+                None => return -1.0,
+                Some((r, _, true)) => r,
+                Some((r, next, false)) => r + gamma * v[next as usize],
+            };
+            match known.failure_risk(a) {
+                Some((p, failure)) => (1.0 - p) * value + p * failure,
+                None => value,
+            }
+        };
+        // In a varied world some pairs also fail: the shortest route's values are then an upper
+        // bound, lowered to the fixed point of V(s) = max(loop, max_a Q(s, a)) by sweeps.
+        if model.varies() {
+            for _ in 0..CONSOLIDATE_SWEEPS {
+                let mut change = 0.0f32;
+                for i in 0..model.len() {
+                    let known = model.state(i as StateIndex);
+                    let best = known
+                        .safe()
+                        .iter()
+                        .map(|a| pair(&v, known, a))
+                        .fold(loop_value, f32::max);
+                    change = change.max((best - v[i]).abs());
+                    v[i] = best;
+                }
+                if change < 1e-6 {
+                    break;
+                }
             }
         }
+        for i in 0..model.len() as StateIndex {
+            let known = model.state(i);
+            for a in all.iter() {
+                *q.value_mut(known.code, a) = pair(&v, known, a);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::test_step as step;
+
+    #[test]
+    fn a_routes_worth_in_steps_inverts_its_value() {
+        for k in 1..60 {
+            assert_eq!(steps_worth(route_value(k, 0.9), 0.9), k);
+        }
+        assert_eq!(steps_worth(loop_value(0.9), 0.9), u32::MAX);
+        assert_eq!(steps_worth(-1.0, 0.9), u32::MAX);
+    }
+
+    /// From s0 a route of 2 steps whose last step failed on one try of two, and a route of 3
+    /// that never failed. By hand (γ = 0.9): through s1, V(s1) = ½·1 + ½·(−1) = 0 and
+    /// Q(s0, GoRight) = −0.01; through s2, V(s3) = 1, V(s2) = −0.01 + 0.9 = 0.89 and
+    /// Q(s0, GoLeft) = −0.01 + 0.9·0.89 = 0.791: the deployed policy takes the longer route.
+    #[test]
+    fn the_deployed_policy_weighs_a_route_that_also_fails() {
+        let grid = Grid::new(3, 1).unwrap();
+        let mut e = Experience::new(Techniques::BEST, 100);
+        let [s0, s1, s2, s3] = [3, 4, 5, 6].map(StateCode);
+        e.model.see(s0, 0);
+        e.model
+            .observe(s0, Action::GoRight, &step(4, -0.01, Status::Running));
+        e.model
+            .observe(s1, Action::Clean, &step(9, 1.0, Status::Final));
+        e.model
+            .observe(s1, Action::Clean, &step(9, -1.0, Status::Failed));
+        e.model
+            .observe(s0, Action::GoLeft, &step(5, -0.01, Status::Running));
+        e.model
+            .observe(s2, Action::GoRight, &step(6, -0.01, Status::Running));
+        e.model
+            .observe(s3, Action::Clean, &step(9, 1.0, Status::Final));
+        let mut q = QTable::new(&grid, u64::MAX);
+        e.consolidate(&mut q, 0.9);
+        assert!((q.get(s1, Action::Clean) - 0.0).abs() < 1e-6);
+        assert!((q.get(s0, Action::GoRight) - -0.01).abs() < 1e-6);
+        assert!((q.get(s0, Action::GoLeft) - 0.791).abs() < 1e-6);
+        // The start's known route is 2 steps; what it is worth is a route of more.
+        e.route = Some(2);
+        let worth = e.worth_in_steps(&q, s0, 2, 0.9);
+        assert_eq!(worth, steps_worth(0.791, 0.9));
+        assert!(worth > 2);
     }
 }

@@ -62,6 +62,17 @@ impl<A: Affordances + ?Sized> Shielded<'_, A> {
         label: ActionMask,
         known: Option<&crate::model::Known>,
     ) -> ActionMask {
+        // A pair seen both to fail and not is the source's own call on the state (a camera's, of
+        // the moment), not outvoted by its neighbours' answers from other moments.
+        let label = match known {
+            Some(k) if !k.varied.is_empty() && self.vote.is_some() => {
+                let own = self.source.afforded(state);
+                ActionMask::from_bits(
+                    (label.bits() & !k.varied.bits()) | (own.bits() & k.varied.bits()),
+                )
+            }
+            _ => label,
+        };
         let afforded = label.intersect(self.all);
         // A failure kept for its objects' placement keeps the action out whatever the dirt,
         // unless this very state has seen it safe.
@@ -111,6 +122,61 @@ mod tests {
         fn afforded(&mut self, _state: StateCode) -> ActionMask {
             self.0
         }
+    }
+
+    /// Clean afforded everywhere but in state 0b000 (a camera's warning of the moment there).
+    struct WarnsAtZero(ActionMask);
+    impl Affordances for WarnsAtZero {
+        fn afforded(&mut self, state: StateCode) -> ActionMask {
+            let mut m = self.0;
+            if state.0 == 0 {
+                m.remove(Action::Clean);
+            }
+            m
+        }
+    }
+
+    /// At 0b000, with the vote over its 3 neighbours (which afford Clean), Clean is outvoted
+    /// back in while its outcomes agree; once it has both failed and not there, the source's
+    /// own warning stands.
+    #[test]
+    fn a_pair_seen_both_ways_is_the_sources_own_call() {
+        let all = ActionMask::first(5);
+        let mut source = WarnsAtZero(all);
+        let mut model = Model::new();
+        let shield = |source: &mut WarnsAtZero, model: &Model| {
+            Shielded {
+                source,
+                model: Some(model),
+                all,
+                vote: Some(3),
+                votes: None,
+            }
+            .afforded(StateCode(0))
+        };
+        assert!(shield(&mut source, &model).contains(Action::Clean));
+        model.observe(
+            StateCode(0),
+            Action::Clean,
+            &test_step(1, -1.0, Status::Failed),
+        );
+        assert!(!shield(&mut source, &model).contains(Action::Clean));
+        model.observe(
+            StateCode(0),
+            Action::Clean,
+            &test_step(0, -0.01, Status::Running),
+        );
+        assert!(
+            model
+                .get(StateCode(0))
+                .unwrap()
+                .varied
+                .contains(Action::Clean)
+        );
+        assert!(!shield(&mut source, &model).contains(Action::Clean));
+        // Experience leaves it to the label: where that affords it, so does the correction.
+        let k = model.get(StateCode(0)).unwrap();
+        assert!(Model::correct_known(k, all).contains(Action::Clean));
     }
 
     /// Codes of 3 dirt bits: 0b10_101 and 0b10_011 are one placement of the objects (`0b10`)
