@@ -478,6 +478,24 @@ fn a_planning_agent_deploys_the_values_of_its_model_by_hand() {
     assert!((q.get(s0, Action::GoRight) - 0.89).abs() < 1e-6);
     assert_eq!(q.get(s0, Action::GoLeft), -1.0);
     assert_eq!(q.get(s1, Action::GoRight), -1.0);
+
+    // In a world that varies, Clean in s1 also fails (once in two tries), and a route of 3 steps
+    // through s2 and s3 never does. By hand: V(s1) = ½·1 + ½·(−1) = 0, so Q(s0, GoRight) =
+    // −0.01; V(s3) = 1, V(s2) = 0.89 and Q(s0, GoLeft) = −0.01 + 0.9·0.89 = 0.791: the deployed
+    // policy takes the longer route.
+    let (s2, s3) = (StateCode(5), StateCode(6));
+    e.model
+        .observe(s1, Action::Clean, &step(9, -1.0, Status::Failed));
+    e.model
+        .observe(s0, Action::GoLeft, &step(5, -0.01, Status::Running));
+    e.model
+        .observe(s2, Action::GoRight, &step(6, -0.01, Status::Running));
+    e.model
+        .observe(s3, Action::Clean, &step(9, 1.0, Status::Final));
+    e.consolidate(&mut q, 0.9);
+    assert!(q.get(s1, Action::Clean).abs() < 1e-6);
+    assert!((q.get(s0, Action::GoRight) - -0.01).abs() < 1e-6);
+    assert!((q.get(s0, Action::GoLeft) - 0.791).abs() < 1e-6);
 }
 
 /// A grid whose backend gives up on every fifth step of an episode, reporting a state nobody

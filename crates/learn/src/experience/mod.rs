@@ -623,37 +623,24 @@ mod tests {
         assert_eq!(steps_worth(-1.0, 0.9), u32::MAX);
     }
 
-    /// From s0 a route of 2 steps whose last step failed on one try of two, and a route of 3
-    /// that never failed. By hand (γ = 0.9): through s1, V(s1) = ½·1 + ½·(−1) = 0 and
-    /// Q(s0, GoRight) = −0.01; through s2, V(s3) = 1, V(s2) = −0.01 + 0.9 = 0.89 and
-    /// Q(s0, GoLeft) = −0.01 + 0.9·0.89 = 0.791: the deployed policy takes the longer route.
+    /// A 2-step known route whose start's best value is 0.791, where the world varies: it is
+    /// worth a route of more steps that never fails (V(k) read back); where it does not vary,
+    /// its own 2.
     #[test]
-    fn the_deployed_policy_weighs_a_route_that_also_fails() {
+    fn a_risky_routes_worth_is_counted_in_the_steps_of_a_safe_one() {
         let grid = Grid::new(3, 1).unwrap();
         let mut e = Experience::new(Techniques::BEST, 100);
-        let [s0, s1, s2, s3] = [3, 4, 5, 6].map(StateCode);
+        let s0 = StateCode(3);
         e.model.see(s0, 0);
         e.model
             .observe(s0, Action::GoRight, &step(4, -0.01, Status::Running));
-        e.model
-            .observe(s1, Action::Clean, &step(9, 1.0, Status::Final));
-        e.model
-            .observe(s1, Action::Clean, &step(9, -1.0, Status::Failed));
-        e.model
-            .observe(s0, Action::GoLeft, &step(5, -0.01, Status::Running));
-        e.model
-            .observe(s2, Action::GoRight, &step(6, -0.01, Status::Running));
-        e.model
-            .observe(s3, Action::Clean, &step(9, 1.0, Status::Final));
         let mut q = QTable::new(&grid, u64::MAX);
-        e.consolidate(&mut q, 0.9);
-        assert!((q.get(s1, Action::Clean) - 0.0).abs() < 1e-6);
-        assert!((q.get(s0, Action::GoRight) - -0.01).abs() < 1e-6);
-        assert!((q.get(s0, Action::GoLeft) - 0.791).abs() < 1e-6);
-        // The start's known route is 2 steps; what it is worth is a route of more.
-        e.route = Some(2);
+        *q.value_mut(s0, Action::GoRight) = 0.791;
+        assert_eq!(e.worth_in_steps(&q, s0, 2, 0.9), 2);
+        e.model
+            .observe(s0, Action::GoRight, &step(4, -1.0, Status::Failed));
         let worth = e.worth_in_steps(&q, s0, 2, 0.9);
         assert_eq!(worth, steps_worth(0.791, 0.9));
-        assert!(worth > 2);
+        assert_eq!(worth, 3);
     }
 }
