@@ -539,7 +539,8 @@ fn route_value(k: u32, gamma: f32) -> f32 {
 /// `value` (`u32::MAX` at or below the loop value).
 fn steps_worth(value: f32, gamma: f32) -> u32 {
     let loop_value = loop_value(gamma);
-    if !(value > loop_value) {
+    // NaN included: no value at all is worth no route.
+    if value.partial_cmp(&loop_value) != Some(std::cmp::Ordering::Greater) {
         return u32::MAX;
     }
     // A thousandth of a step's tolerance: V(k) read back gives k, not k − 1, in f32.
