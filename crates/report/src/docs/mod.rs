@@ -15,6 +15,7 @@ use std::path::Path;
 use serde_json::Value;
 
 use affordance_tables::{affordance_sources, affordance_transfer};
+use reproduce_methods::reproduce_methods;
 use tables::{
     breakage_thresholds, camera_peer, check_agreement, fuzz_summary, mujoco_peer,
     reproduce_evaluation, reproduce_failures, reproduce_models, reproduce_settling, side_by_side,
@@ -22,6 +23,7 @@ use tables::{
 };
 
 mod affordance_tables;
+mod reproduce_methods;
 mod tables;
 
 const START: &str = "<!-- generated: ";
@@ -44,6 +46,10 @@ pub const GENERATORS: &[(&str, &str)] = &[
     (
         "reproduce-failures",
         "a reproduce run's paper methods per source: training failures and greedy return",
+    ),
+    (
+        "reproduce-methods",
+        "a reproduce run's every method per size: failures, last-100 and greedy returns, seeds solved",
     ),
     (
         "check-agreement",
@@ -176,6 +182,7 @@ pub fn generate(generator: &str, inputs: &[Value]) -> Result<String, String> {
         "reproduce-settling" => reproduce_settling(input),
         "reproduce-models" => reproduce_models(input),
         "reproduce-failures" => reproduce_failures(input),
+        "reproduce-methods" => reproduce_methods(input),
         "camera-peer" => camera_peer(input),
         "breakage-thresholds" => breakage_thresholds(input),
         "fuzz-summary" => fuzz_summary(input),
@@ -318,6 +325,29 @@ mod tests {
             ),
             "{table}"
         );
+    }
+
+    #[test]
+    fn the_methods_table_has_a_row_for_every_method_the_report_has() {
+        let method = |name: &str, failures: f64, solved: u32| {
+            serde_json::json!({
+                "method": name, "training_failures": {"mean": failures, "std": 4.25, "n": 10},
+                "last_100_return": {"mean": 0.65, "std": 0.03},
+                "evaluation": {"mean": 0.78, "std": 0.0}, "evaluation_success_rate": 1.0,
+                "seeds_solved": solved
+            })
+        };
+        let report = serde_json::json!({"sizes": [{"size": "2x2", "methods": [
+            method("classic", 399.1, 0),
+            method("guided + sweeping 50 + vote (cnn, adaptive)", 8.0, 10)
+        ]}]});
+        let table = generate("reproduce-methods", &[report]).unwrap();
+        for row in [
+            "| 2x2 | `classic` | 399.1 ± 4.2 | 0.65 ± 0.03 | 0.78 ± 0.00 | 100 % | 0 of 10 |",
+            "| 2x2 | `guided + sweeping 50 + vote (cnn, adaptive)` | 8 ± 4.2 | 0.65 ± 0.03 | 0.78 ± 0.00 | 100 % | 10 of 10 |",
+        ] {
+            assert!(table.contains(row), "{table}");
+        }
     }
 
     #[test]

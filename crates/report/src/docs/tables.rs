@@ -20,13 +20,13 @@ pub(super) fn number(v: &Value, key: &str) -> Result<f64, String> {
         .ok_or_else(|| format!("`{key}` is not a number"))
 }
 
-fn sizes(report: &Value) -> Result<&Vec<Value>, String> {
+pub(super) fn sizes(report: &Value) -> Result<&Vec<Value>, String> {
     field(report, "sizes")?
         .as_array()
         .ok_or_else(|| "`sizes` is not a list".into())
 }
 
-fn size_name(size: &Value) -> Result<&str, String> {
+pub(super) fn size_name(size: &Value) -> Result<&str, String> {
     field(size, "size")?
         .as_str()
         .ok_or_else(|| "a size's `size` is not text".into())
@@ -42,7 +42,7 @@ fn method<'a>(size: &'a Value, name: &str) -> Result<Option<&'a Value>, String> 
 }
 
 /// `mean ± std` of a summary (`{mean, std, n}`), as the report writes it.
-fn mean_std(summary: &Value) -> Result<String, String> {
+pub(super) fn mean_std(summary: &Value) -> Result<String, String> {
     let (mean, std) = (number(summary, "mean")?, number(summary, "std")?);
     Ok(MeanStd { mean, std, n: 0 }.to_string())
 }
@@ -109,7 +109,7 @@ pub(super) fn reproduce_evaluation(report: &Value) -> Result<String, String> {
 }
 
 /// `x` without decimals when it is whole, else to one.
-fn whole_or_tenth(x: f64) -> String {
+pub(super) fn whole_or_tenth(x: f64) -> String {
     match (x - x.round()).abs() < 0.05 {
         true => format!("{x:.0}"),
         false => format!("{x:.1}"),
