@@ -222,7 +222,7 @@ impl Model {
         }
         self.pairs += 1;
         self.tried_by_action[i] += 1;
-        self.failed_by_action[i] += (step.info.status == Status::Failed) as u32;
+        self.failed_by_action[i] += failed as u32;
         let known = &mut self.states[from as usize];
         known.tried.insert(action);
         known.next[i] = to;
@@ -230,7 +230,7 @@ impl Model {
         if step.terminated {
             known.terminal.insert(action);
         }
-        if step.info.status == Status::Failed {
+        if failed {
             known.failed.insert(action);
             if self.objects_shift > 0 {
                 let placed = self.failed_by_objects.entry(state.0 >> self.objects_shift);
