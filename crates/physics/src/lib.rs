@@ -18,6 +18,7 @@
 
 mod arm;
 mod arm_config;
+mod arm_model;
 mod breakage;
 mod camera;
 mod clearance;
@@ -25,14 +26,16 @@ mod config;
 mod dirt;
 mod error;
 mod fold;
+mod hulls;
 mod layout;
 mod tool;
 mod variation;
 mod variation_config;
 mod world;
 
-pub use arm::{Arm, ArmJoint, ArmModel, BUILTIN_URDF, urdf_pose};
+pub use arm::{Arm, ArmJoint, urdf_pose};
 pub use arm_config::{ArmConfig, TOOL_PAD_LINK, TOOL_POINT_LINK, ToolConfig};
+pub use arm_model::{ArmModel, BUILTIN_URDF};
 pub use breakage::Breakage;
 pub use camera::{CameraConfig, MAX_CAMERA_FAR, MAX_CAMERA_SIDE};
 pub use config::{

@@ -7,8 +7,9 @@ use rapier3d::math::{Real, Vector};
 use rapier3d::prelude::MeshConverter;
 use rapier3d_urdf::urdf_rs::{self, Geometry, JointType};
 
-use crate::arm::{ArmModel, urdf_pose};
+use crate::arm::urdf_pose;
 use crate::arm_config::{TOOL_PAD_LINK, TOOL_POINT_LINK, ToolConfig};
+use crate::arm_model::ArmModel;
 use crate::error::PhysicsError;
 
 /// Clearance kept between the flange's shapes and the top of a standing object, m.

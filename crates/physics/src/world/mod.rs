@@ -7,7 +7,8 @@ use rapier3d::math::{Pose, Real, Vector};
 use rapier3d::parry::shape::Cuboid;
 use rapier3d::prelude::*;
 
-use crate::arm::{Arm, ArmModel};
+use crate::arm::Arm;
+use crate::arm_model::ArmModel;
 use crate::breakage::{Breakage, BreakageMonitor, CupContacts};
 use crate::config::PhysicsConfig;
 use crate::dirt::Dirt;
