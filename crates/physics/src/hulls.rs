@@ -170,9 +170,12 @@ mod tests {
         let loaded = UrdfRobot::from_robot(&model.robot, options(), &model.mesh_dir);
         let robot = model.hulls.stand_in(&model.robot, 1.0);
         let mut cached = UrdfRobot::from_robot(&robot, options(), &model.mesh_dir);
-        model
-            .hulls
-            .restore(&mut cached, &model.robot, 1.0, &options().collider_blueprint);
+        model.hulls.restore(
+            &mut cached,
+            &model.robot,
+            1.0,
+            &options().collider_blueprint,
+        );
         assert_eq!(loaded.links.len(), cached.links.len());
         let mut meshes = 0;
         for (a, b) in loaded.links.iter().zip(&cached.links) {
@@ -187,5 +190,35 @@ mod tests {
         }
         // Every link but the two fingers' pads and the hand's frames has its mesh.
         assert!(meshes >= 9, "{meshes} mesh colliders");
+    }
+
+    /// rapier (as vendored) finds a hull's AABB four vertices at a time; it is parry's, for the
+    /// Panda's links in every pose tried, on this workspace's glam.
+    #[test]
+    fn a_hulls_aabb_is_parrys() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../urdf/franka_panda/panda.urdf");
+        let model = ArmModel::from_file(&path).expect("the Panda loads");
+        let mut tried = 0;
+        for pieces in model.hulls.0.values() {
+            for (shape, _) in pieces {
+                for i in 0..500 {
+                    let t = i as Real * 0.37;
+                    let pose = Pose::from_parts(
+                        Vector::new(t.sin(), 0.3 * t.cos(), 0.5),
+                        rapier3d::math::Rotation::from_scaled_axis(
+                            Vector::new(t.cos(), (0.5 * t).sin(), 0.2 * t) * 1.3,
+                        ),
+                    );
+                    let collider = ColliderBuilder::new(shape.clone()).position(pose).build();
+                    assert_eq!(
+                        collider.compute_aabb(),
+                        shape.compute_aabb(&pose),
+                        "{pose:?}"
+                    );
+                    tried += 1;
+                }
+            }
+        }
+        assert!(tried >= 4000, "{tried} poses");
     }
 }
