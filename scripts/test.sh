@@ -8,11 +8,12 @@ cargo test --workspace --release
 # The API docs build without a warning (a link to a private item, say); in the release profile
 # they reuse the dependencies the tests built.
 RUSTDOCFLAGS="-D warnings" cargo doc --release --workspace --no-deps --quiet
-# The vendored rapier's own multibody tests, on its patch (its kernels and LU among them); the
-# whole of rapier's suite is `cargo test --release --manifest-path vendor/rapier3d/Cargo.toml
-# --features enhanced-determinism` (minutes more: see the guide's physics chapter).
+# The vendored rapier's own multibody tests, on its patch (its kernels and LU among them), and
+# the patch's hull bounds against parry's; the whole of rapier's suite is `cargo test --release
+# --manifest-path vendor/rapier3d/Cargo.toml --features enhanced-determinism` (minutes more: see
+# the guide's physics chapter).
 cargo test --release --locked --manifest-path vendor/rapier3d/Cargo.toml \
-    --features enhanced-determinism --lib multibody
+    --features enhanced-determinism --lib -- multibody shape_aabb
 venv="${TABLETOP_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/tabletop/venv}"
 if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
