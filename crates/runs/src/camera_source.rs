@@ -23,12 +23,16 @@ use crate::backend::AnyEnv;
 use crate::scene_file::LoadedScene;
 use crate::sensing::{Eyes, SharedSight};
 
-/// The camera model `method`'s affordances name, read from its file (`None` for any other
-/// source, and for an online one that starts fresh).
+/// The camera model `method`'s affordances name, read from its file with the method's caution
+/// (`None` for any other source, and for an online one that starts fresh).
 pub fn camera_model(method: &Method) -> Result<Option<AffordanceModel>> {
     match &method.affordances {
         AffordanceSpec::Model { path, kind, .. } if kind == "cnn" && !path.is_empty() => {
-            Ok(Some(crate::model_file::read_model(Path::new(path))?))
+            let caution = method.techniques.caution;
+            Ok(Some(crate::model_file::read_method_model(
+                Path::new(path),
+                caution,
+            )?))
         }
         _ => Ok(None),
     }
@@ -274,5 +278,33 @@ impl Affordances for CameraAffordances {
             self.moment = online.model().moment_network().map_err(|e| e.to_string())?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `--caution` sets the failure probability from which a camera model calls a pair unsafe,
+    /// as it does for a state model: the run's source reads the model with it.
+    #[test]
+    fn a_camera_model_is_read_with_the_methods_caution() {
+        let dir = tempfile::tempdir().unwrap();
+        let scene = crate::scene_file::load(Path::new("../../scenes/3x1-varied.toml")).unwrap();
+        let file = dir.path().join("cnn.safetensors");
+        let bytes = fresh_camera_model(&scene, 7).unwrap().to_bytes().unwrap();
+        std::fs::write(&file, bytes).unwrap();
+        let mut method = Method::classic();
+        method.affordances = AffordanceSpec::Model {
+            path: file.display().to_string(),
+            kind: "cnn".into(),
+            online: false,
+            table: None,
+        };
+        let threshold = |method: &Method| camera_model(method).unwrap().unwrap().info.threshold;
+        let own = threshold(&method);
+        method.techniques.caution = 0.37;
+        assert_eq!(threshold(&method), 0.37);
+        assert_ne!(own, 0.37);
     }
 }

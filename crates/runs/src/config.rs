@@ -176,11 +176,7 @@ pub fn load_affordances(method: &mut Method, grid: Grid) -> Result<()> {
             *kind = "cnn".into();
             return Ok(());
         }
-        let mut model = crate::model_file::read_model(Path::new(path.as_str()))?;
-        if caution > 0.0 {
-            // Cautious: an answer of this much failure is not taken on trust.
-            model.info.threshold = caution as f32;
-        }
+        let model = crate::model_file::read_method_model(Path::new(path.as_str()), caution)?;
         if *online && model.kind() != tabletop_models::ModelKind::Cnn {
             bail!(
                 "model {path} is a {}: only a camera model (cnn) learns online; train one with `tabletop affordances train --model cnn`",

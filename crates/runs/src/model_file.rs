@@ -14,6 +14,17 @@ pub fn read_model(path: &Path) -> Result<AffordanceModel> {
     AffordanceModel::from_bytes(&bytes).map_err(|e| anyhow!("model {name}: {e}"))
 }
 
+/// The model a run's method names: its file, with the method's caution (when set) as the
+/// failure probability from which it calls a pair unsafe, in place of its own threshold.
+pub fn read_method_model(path: &Path, caution: f64) -> Result<AffordanceModel> {
+    let mut model = read_model(path)?;
+    if caution > 0.0 {
+        // Cautious: an answer of this much failure is not taken on trust.
+        model.info.threshold = caution as f32;
+    }
+    Ok(model)
+}
+
 /// The loss curve's file beside the model: `model.safetensors` → `model.loss.png`.
 pub fn loss_curve_path(model: &Path) -> PathBuf {
     model.with_extension("loss.png")
