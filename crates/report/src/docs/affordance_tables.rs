@@ -98,8 +98,10 @@ mod tests {
         let part = serde_json::json!({"rows": 100, "accuracy": 0.99, "precision": 0.5,
             "recall": recall, "confusion": {"true_unsafe": 4, "false_unsafe": 1,
             "true_safe": 95, "false_safe": 0}});
-        let scored = |source: &str| serde_json::json!({"source": source,
-            "held_out_states": part, "held_out_draws": part, "training": part});
+        let scored = |source: &str| {
+            serde_json::json!({"source": source,
+            "held_out_states": part, "held_out_draws": part, "training": part})
+        };
         serde_json::json!({"model": model, "kind": "cnn", "reads": "front, depth",
             "data": "d", "threshold": threshold,
             "physical": [scored("cnn model"), scored("the rules")]})
@@ -107,10 +109,20 @@ mod tests {
 
     #[test]
     fn one_model_at_several_thresholds_gets_a_row_for_each() {
-        let evals = [eval("a", 0.28, 0.9), eval("a", 0.05, 1.0), eval("b", 0.5, 0.8)];
+        let evals = [
+            eval("a", 0.28, 0.9),
+            eval("a", 0.05, 1.0),
+            eval("b", 0.5, 0.8),
+        ];
         let table = affordance_sources(&evals).unwrap();
-        assert!(table.contains("| cnn, front, depth, from 0.28 |"), "{table}");
-        assert!(table.contains("| cnn, front, depth, from 0.05 |"), "{table}");
+        assert!(
+            table.contains("| cnn, front, depth, from 0.28 |"),
+            "{table}"
+        );
+        assert!(
+            table.contains("| cnn, front, depth, from 0.05 |"),
+            "{table}"
+        );
         // A model scored once keeps its plain name.
         assert!(table.contains("| cnn, front, depth | "), "{table}");
     }
