@@ -90,44 +90,6 @@ pub(super) fn affordance_sources(evals: &[Value]) -> Result<String, String> {
     Ok(table.render())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn eval(model: &str, threshold: f64, recall: f64) -> Value {
-        let part = serde_json::json!({"rows": 100, "accuracy": 0.99, "precision": 0.5,
-            "recall": recall, "confusion": {"true_unsafe": 4, "false_unsafe": 1,
-            "true_safe": 95, "false_safe": 0}});
-        let scored = |source: &str| {
-            serde_json::json!({"source": source,
-            "held_out_states": part, "held_out_draws": part, "training": part})
-        };
-        serde_json::json!({"model": model, "kind": "cnn", "reads": "front, depth",
-            "data": "d", "threshold": threshold,
-            "physical": [scored("cnn model"), scored("the rules")]})
-    }
-
-    #[test]
-    fn one_model_at_several_thresholds_gets_a_row_for_each() {
-        let evals = [
-            eval("a", 0.28, 0.9),
-            eval("a", 0.05, 1.0),
-            eval("b", 0.5, 0.8),
-        ];
-        let table = affordance_sources(&evals).unwrap();
-        assert!(
-            table.contains("| cnn, front, depth, from 0.28 |"),
-            "{table}"
-        );
-        assert!(
-            table.contains("| cnn, front, depth, from 0.05 |"),
-            "{table}"
-        );
-        // A model scored once keeps its plain name.
-        assert!(table.contains("| cnn, front, depth | "), "{table}");
-    }
-}
-
 /// One model evaluated on several datasets (tables it was trained on and tables it never
 /// saw): per dataset its held-out states, held-out draws and all its rows, the model beside
 /// the rules, and on all rows how many of the steps where the rules are wrong the model flags.
@@ -179,4 +141,42 @@ pub(super) fn affordance_transfer(evals: &[Value]) -> Result<String, String> {
         }
     }
     Ok(table.render())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn eval(model: &str, threshold: f64, recall: f64) -> Value {
+        let part = serde_json::json!({"rows": 100, "accuracy": 0.99, "precision": 0.5,
+            "recall": recall, "confusion": {"true_unsafe": 4, "false_unsafe": 1,
+            "true_safe": 95, "false_safe": 0}});
+        let scored = |source: &str| {
+            serde_json::json!({"source": source,
+            "held_out_states": part, "held_out_draws": part, "training": part})
+        };
+        serde_json::json!({"model": model, "kind": "cnn", "reads": "front, depth",
+            "data": "d", "threshold": threshold,
+            "physical": [scored("cnn model"), scored("the rules")]})
+    }
+
+    #[test]
+    fn one_model_at_several_thresholds_gets_a_row_for_each() {
+        let evals = [
+            eval("a", 0.28, 0.9),
+            eval("a", 0.05, 1.0),
+            eval("b", 0.5, 0.8),
+        ];
+        let table = affordance_sources(&evals).unwrap();
+        assert!(
+            table.contains("| cnn, front, depth, from 0.28 |"),
+            "{table}"
+        );
+        assert!(
+            table.contains("| cnn, front, depth, from 0.05 |"),
+            "{table}"
+        );
+        // A model scored once keeps its plain name.
+        assert!(table.contains("| cnn, front, depth | "), "{table}");
+    }
 }
