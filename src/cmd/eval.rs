@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 use serde::Serialize;
-use tabletop_learn::{Checkpoint, MeanStd, Method, evaluate};
+use tabletop_learn::{Checkpoint, MeanStd, Method, Replanner, SarsaConfig, evaluate};
 
 use crate::config::RunConfig;
 use crate::scene_file::{self, LoadedScene};
@@ -88,18 +88,18 @@ pub fn run(args: EvalArgs) -> Result<()> {
         .unwrap_or(100);
     // The oracle of the training run, with the same wrong labels; a camera model seeing.
     let run_seed = config.as_ref().map_or(0, |c| c.seed);
+    let gamma = config
+        .as_ref()
+        .map_or(SarsaConfig::default().gamma, |c| c.sarsa.gamma) as f32;
     let (mut env, mut affordances) =
         run_environment(&args.backend, &loaded, max_steps, &method, run_seed)?;
-    // An adaptive shield acts on the labels its experience corrected.
-    let experience = tabletop_runs::policy::adaptive_experience(
-        &args.policy,
-        config.as_ref(),
-        &method,
-        &loaded,
-    )?;
+    // An adaptive shield acts on the labels its experience corrected; a planning agent plans
+    // again on its model where the shield keeps out what its values would take.
+    let experience =
+        tabletop_runs::policy::run_experience(&args.policy, config.as_ref(), &method, &loaded)?;
     let mut shielded = tabletop_learn::Shielded {
         source: &mut affordances,
-        model: experience.as_ref().map(|e| &e.model),
+        model: tabletop_runs::policy::shield_model(&method, experience.as_ref()),
         all: grid.all_actions(),
         vote: method.techniques.vote.then_some(grid.cells()),
         votes: None,
@@ -111,6 +111,10 @@ pub fn run(args: EvalArgs) -> Result<()> {
         method.mode,
         args.episodes,
         args.seed,
+        experience
+            .as_ref()
+            .filter(|_| method.techniques.planning > 0)
+            .map(|e| Replanner::new(e, &grid, gamma)),
     );
     let steps: Vec<f64> = evaluation.episodes.iter().map(|e| e.steps as f64).collect();
     let report = EvalReport {

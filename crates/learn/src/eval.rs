@@ -3,9 +3,10 @@
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
-use tabletop_grid::{Affordances, Env};
+use tabletop_grid::{ActionMask, Affordances, Env, StateCode};
 
 use crate::episode::{EpisodeRecord, Outcome};
+use crate::experience::Replanner;
 use crate::metrics::MeanStd;
 use crate::policy::{EpsilonGreedy, Mode};
 use crate::qtable::QTable;
@@ -48,7 +49,8 @@ impl Evaluation {
 
 /// Plays the greedy policy (ε = 0) of `q` for `episodes` episodes. Ties are broken at random
 /// from `seed`; random placements are drawn from it too. In [`Mode::Shield`] the greedy choice
-/// keeps to the afforded set, as the shielded agent would act when deployed.
+/// keeps to the afforded set, as the shielded agent would act when deployed. A planning agent's
+/// `replanner` plans its values again where the shield keeps out the pair they would take.
 pub fn evaluate<E: Env, A: Affordances + ?Sized>(
     env: &mut E,
     q: &QTable,
@@ -56,6 +58,7 @@ pub fn evaluate<E: Env, A: Affordances + ?Sized>(
     mode: Mode,
     episodes: u32,
     seed: u64,
+    mut replanner: Option<Replanner<'_>>,
 ) -> Evaluation {
     let stream = stream_seed(seed, EVAL_STREAM);
     let policy = EpsilonGreedy::new(0.0, mode, env.grid().all_actions());
@@ -63,6 +66,9 @@ pub fn evaluate<E: Env, A: Affordances + ?Sized>(
     let episodes = (0..episodes)
         .map(|episode| {
             let mut s = env.reset(episode_seed(stream, episode));
+            if let Some(r) = replanner.as_mut() {
+                r.start_episode();
+            }
             let mut record = EpisodeRecord {
                 episode,
                 ret: 0.0,
@@ -72,7 +78,17 @@ pub fn evaluate<E: Env, A: Affordances + ?Sized>(
                 restricted: 0,
             };
             loop {
-                let a = policy.select(q.row(s), s, affordances, &mut rng).action;
+                let a = match replanner.as_mut().filter(|_| mode != Mode::Explore) {
+                    Some(r) => {
+                        // The source is asked once a step, as without a replanner (a noisy
+                        // oracle draws per query), and the choice draws as it would.
+                        let afforded = affordances.afforded(s);
+                        let values = r.values(q, s, afforded);
+                        let mut asked = Asked(afforded);
+                        policy.select(values.row(s), s, &mut asked, &mut rng).action
+                    }
+                    None => policy.select(q.row(s), s, affordances, &mut rng).action,
+                };
                 let step = env.step(a);
                 record.ret += step.reward as f64;
                 record.steps += 1;
@@ -85,4 +101,13 @@ pub fn evaluate<E: Env, A: Affordances + ?Sized>(
         })
         .collect();
     Evaluation { episodes }
+}
+
+/// A state's afforded set, already asked of the source.
+struct Asked(ActionMask);
+
+impl Affordances for Asked {
+    fn afforded(&mut self, _state: StateCode) -> ActionMask {
+        self.0
+    }
 }

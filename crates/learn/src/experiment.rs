@@ -194,6 +194,7 @@ impl RunSpec {
             self.method.mode,
             self.eval_episodes,
             self.seed,
+            learner.replanner(&grid),
         );
         RunResult {
             records,

@@ -45,7 +45,9 @@ mod vote;
 pub use checkpoint::{CHECKPOINT_VERSION, Checkpoint, CheckpointError};
 pub use episode::{EpisodeRecord, NoObserver, Observer, Outcome};
 pub use eval::{Evaluation, evaluate};
-pub use experience::{EXPERIENCE_VERSION, Experience, Exploration, Shielded, Techniques};
+pub use experience::{
+    EXPERIENCE_VERSION, Experience, Exploration, Replanner, Shielded, Techniques,
+};
 pub use experiment::{
     Method, RunResult, RunSpec, SETTLED_CAUTION, run_all, run_all_on, run_all_with,
 };

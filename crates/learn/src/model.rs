@@ -250,17 +250,27 @@ impl Model {
     /// Per known state, the steps of the shortest known route from it to a final state
     /// (breadth-first backwards from the pairs seen to reach one), `u32::MAX` where none is known.
     pub fn steps_to_goal(&self) -> Vec<u32> {
+        self.steps_to_goal_without(|_, _| false)
+    }
+
+    /// [`Model::steps_to_goal`] on the routes that take no pair `kept_out` names.
+    pub fn steps_to_goal_without(&self, kept_out: impl Fn(&Known, Action) -> bool) -> Vec<u32> {
         let mut to_goal = vec![u32::MAX; self.states.len()];
         let mut queue = std::collections::VecDeque::new();
         for (i, k) in self.states.iter().enumerate() {
-            if k.terminal.iter().any(|a| !k.failed.contains(a)) {
+            if k.terminal
+                .iter()
+                .any(|a| !k.failed.contains(a) && !kept_out(k, a))
+            {
                 to_goal[i] = 1;
                 queue.push_back(i as StateIndex);
             }
         }
         while let Some(i) = queue.pop_front() {
-            for &(pred, _) in self.states[i as usize].predecessors() {
-                if to_goal[pred as usize] == u32::MAX {
+            for &(pred, action) in self.states[i as usize].predecessors() {
+                if to_goal[pred as usize] == u32::MAX
+                    && !kept_out(&self.states[pred as usize], action)
+                {
                     to_goal[pred as usize] = to_goal[i as usize] + 1;
                     queue.push_back(pred);
                 }

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use tabletop_grid::{Affordances, Env, StateCode};
 
 use crate::episode::{EpisodeRecord, Observer, Outcome};
-use crate::experience::{Agent, Experience, Shielded, Techniques};
+use crate::experience::{Agent, Experience, Replanner, Shielded, Techniques};
 use crate::policy::{EpsilonGreedy, Mode};
 use crate::qtable::{QTable, Rows};
 use crate::seed::{episode_seed, stream_seed};
@@ -161,6 +161,16 @@ impl Learner {
         {
             e.consolidate(&mut self.q, self.config.gamma as f32);
         }
+    }
+
+    /// What plans a planning agent's consolidated values (after [`Learner::consolidate`]) again
+    /// where its shield keeps out the pair they would take ([`Replanner`]); none for an agent
+    /// that does not plan.
+    pub fn replanner(&self, grid: &tabletop_grid::Grid) -> Option<Replanner<'_>> {
+        self.experience
+            .as_deref()
+            .filter(|e| e.techniques.planning > 0)
+            .map(|e| Replanner::new(e, grid, self.config.gamma as f32))
     }
 
     /// Episodes run so far.

@@ -236,6 +236,7 @@ fn the_adaptive_shield_survives_a_label_that_cuts_every_route() {
             mode,
             10,
             2,
+            None,
         );
         (records, eval)
     };

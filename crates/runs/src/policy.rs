@@ -9,7 +9,7 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use tabletop_grid::{Action, ActionMask, Affordances, StateCode};
 use tabletop_learn::{
-    AffordanceSource, Checkpoint, EpsilonGreedy, Experience, Method, Mode, Shielded,
+    AffordanceSource, Checkpoint, EpsilonGreedy, Experience, Method, Mode, Model, Shielded,
 };
 
 use crate::config::RunConfig;
@@ -22,28 +22,37 @@ pub struct GreedyPolicy {
     pub checkpoint: Checkpoint,
     pub method: Method,
     affordances: AffordanceSource,
-    /// An adaptive run's experience, whose corrections its shield keeps to.
+    /// The run's experience: an adaptive shield's corrections.
     experience: Option<Experience>,
     choice: EpsilonGreedy,
     rng: Pcg64Mcg,
 }
 
-/// The experience an adaptive run's shield keeps to, read from beside its checkpoint `policy`;
-/// none for another mode or a checkpoint without its run's `config.toml`.
-pub fn adaptive_experience(
+/// The experience a run's greedy policy needs, read from beside its checkpoint `policy`: an
+/// adaptive shield's corrections, a planning agent's model to plan again on; none for a run
+/// that needs neither or a checkpoint without its run's `config.toml`.
+pub fn run_experience(
     policy: &Path,
     config: Option<&RunConfig>,
     method: &Method,
     scene: &LoadedScene,
 ) -> Result<Option<Experience>> {
-    match (config, method.mode) {
-        (Some(config), Mode::Adaptive) => {
+    let needed = method.mode == Mode::Adaptive || method.techniques.planning > 0;
+    match config {
+        Some(config) if needed => {
             let spec = config.spec(scene);
             let dir = policy.parent().unwrap_or(Path::new("."));
             Ok(Some(crate::train::read_experience(dir, &spec)?))
         }
         _ => Ok(None),
     }
+}
+
+/// The corrections an adaptive shield keeps to, of a run's `experience`.
+pub fn shield_model<'a>(method: &Method, experience: Option<&'a Experience>) -> Option<&'a Model> {
+    experience
+        .filter(|_| method.mode == Mode::Adaptive)
+        .map(|e| &e.model)
 }
 
 /// What the policy chose in a state, and what it saw there.
@@ -88,7 +97,7 @@ impl GreedyPolicy {
                 path.display()
             );
         }
-        let experience = adaptive_experience(path, config.as_ref(), &method, scene)?;
+        let experience = run_experience(path, config.as_ref(), &method, scene)?;
         Ok(GreedyPolicy {
             source,
             affordances: method.affordances.build_for_run(grid, run_seed),
@@ -107,7 +116,7 @@ impl GreedyPolicy {
         let grid = self.checkpoint.grid;
         let mut shielded = Shielded {
             source: &mut self.affordances,
-            model: self.experience.as_ref().map(|e| &e.model),
+            model: shield_model(&self.method, self.experience.as_ref()),
             all: grid.all_actions(),
             vote: self.method.techniques.vote.then_some(grid.cells()),
             votes: None,

@@ -354,6 +354,7 @@ impl TrainingRun {
             spec.method.mode,
             spec.eval_episodes,
             spec.seed,
+            self.learner.replanner(&grid),
         );
         let summary = Summary {
             scene: self.scene.source.clone(),

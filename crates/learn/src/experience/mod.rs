@@ -10,7 +10,7 @@ use tabletop_grid::{Action, ActionMask, Affordances, Env, Grid, StateCode, Statu
 use crate::episode::{EpisodeRecord, Observer, Outcome};
 use crate::frontier::{Frontier, Target, pick};
 use crate::heuristic::StepsEstimate;
-use crate::model::{Known, Model, StateIndex};
+use crate::model::{Model, StateIndex};
 use crate::objects::{ObjectsModel, Prediction};
 use crate::planning::Sweeper;
 use crate::policy::{Choice, EpsilonGreedy, Mode};
@@ -18,10 +18,12 @@ use crate::qtable::QTable;
 use crate::traces::Traces;
 use crate::vote::VoteCache;
 
+mod deploy;
 mod file;
 mod shield;
 mod techniques;
 
+pub use deploy::Replanner;
 pub use shield::{Shielded, shielded};
 pub use techniques::{Exploration, Techniques};
 
@@ -524,10 +526,6 @@ fn least_failing(model: &Model, mask: ActionMask) -> ActionMask {
     out
 }
 
-/// Sweeps at most of the consolidated values in a varied world (they only lower values; a route
-/// of k steps settles in about k).
-const CONSOLIDATE_SWEEPS: usize = 1000;
-
 /// The value of a route of `k` steps that never fails: γ^(k−1)·1 − 0.01·(1 − γ^(k−1))/(1 − γ),
 /// the paper's rewards (the loop value plus what the goal adds).
 fn route_value(k: u32, gamma: f32) -> f32 {
@@ -551,63 +549,6 @@ fn steps_worth(value: f32, gamma: f32) -> u32 {
 /// The value of taking the paper's step reward (−0.01) forever: `r/(1 − γ)`.
 fn loop_value(gamma: f32) -> f32 {
     -0.01 / (1.0 - gamma)
-}
-
-impl Experience {
-    /// The policy a planning agent deploys: its values planned on the model alone. A known pair
-    /// is worth what the known transitions make of it (the shortest known route to the final
-    /// state, or the value of never reaching it); a pair it never tried is worth −1, as a
-    /// failure, so that the deployed policy takes only what it has seen work.
-    pub fn consolidate(&self, q: &mut QTable, gamma: f32) {
-        let model = &self.model;
-        let to_goal = model.steps_to_goal();
-        // V(k steps from the goal) = γ^(k−1)·1 − 0.01·(1 − γ^(k−1))/(1 − γ), from the rewards
-        // the model saw; a state with no known route keeps the value of looping forever.
-        let loop_value = loop_value(gamma);
-        let value = |k: u32| match k {
-            u32::MAX => loop_value,
-            k => route_value(k, gamma),
-        };
-        let mut v: Vec<f32> = to_goal.iter().map(|&k| value(k)).collect();
-        let all = ActionMask::first(q.action_count());
-        let pair = |v: &[f32], known: &Known, a: Action| {
-            let value = match known.outcome(a) {
-                None => return -1.0,
-                Some((r, _, true)) => r,
-                Some((r, next, false)) => r + gamma * v[next as usize],
-            };
-            match known.failure_risk(a) {
-                Some((p, failure)) => (1.0 - p) * value + p * failure,
-                None => value,
-            }
-        };
-        // In a varied world some pairs also fail: the shortest route's values are then an upper
-        // bound, lowered to the fixed point of V(s) = max(loop, max_a Q(s, a)) by sweeps.
-        if model.varies() {
-            for _ in 0..CONSOLIDATE_SWEEPS {
-                let mut change = 0.0f32;
-                for i in 0..model.len() {
-                    let known = model.state(i as StateIndex);
-                    let best = known
-                        .safe()
-                        .iter()
-                        .map(|a| pair(&v, known, a))
-                        .fold(loop_value, f32::max);
-                    change = change.max((best - v[i]).abs());
-                    v[i] = best;
-                }
-                if change < 1e-6 {
-                    break;
-                }
-            }
-        }
-        for i in 0..model.len() as StateIndex {
-            let known = model.state(i);
-            for a in all.iter() {
-                *q.value_mut(known.code, a) = pair(&v, known, a);
-            }
-        }
-    }
 }
 
 #[cfg(test)]
