@@ -286,6 +286,27 @@ fn a_camera_model_trains_scores_beside_the_rules_and_drives_a_run() {
         ]);
         assert!(text.contains("trained 3 episodes"), "{text}");
     }
+    // `eval` plays the shield the run's own evaluation kept to: what the model had learned.
+    assert!(dir.path().join("online/affordances.bin").exists());
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("online/summary.json")).unwrap(),
+    )
+    .unwrap();
+    let played: serde_json::Value = serde_json::from_str(&ok(&[
+        "eval",
+        "--policy",
+        &path(dir.path(), "online/q.bin"),
+        "--backend",
+        "physics",
+        "--episodes",
+        "1",
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(
+        played["per_episode"][0],
+        summary["evaluation"]["returns"]["mean"]
+    );
     file_holds(
         dir.path(),
         "fresh/config.toml",

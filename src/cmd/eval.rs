@@ -5,11 +5,13 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 use serde::Serialize;
+use tabletop_grid::Affordances;
 use tabletop_learn::{Checkpoint, MeanStd, Method, Replanner, SarsaConfig, evaluate};
 
 use crate::config::RunConfig;
 use crate::scene_file::{self, LoadedScene};
 use tabletop_runs::camera_source::run_environment;
+use tabletop_runs::train::AFFORDANCES_FILE;
 
 #[derive(Args)]
 pub struct EvalArgs {
@@ -93,6 +95,15 @@ pub fn run(args: EvalArgs) -> Result<()> {
         .map_or(SarsaConfig::default().gamma, |c| c.sarsa.gamma) as f32;
     let (mut env, mut affordances) =
         run_environment(&args.backend, &loaded, max_steps, &method, run_seed)?;
+    // The shield the run's evaluation kept to: what its source had learned by the end.
+    let learned = args.policy.with_file_name(AFFORDANCES_FILE);
+    if learned.exists() {
+        let bytes = std::fs::read(&learned)
+            .with_context(|| format!("cannot read {}", learned.display()))?;
+        affordances
+            .restore_learned(&bytes)
+            .map_err(|e| anyhow!("{}: {e}", learned.display()))?;
+    }
     // An adaptive shield acts on the labels its experience corrected; a planning agent plans
     // again on its model where the shield keeps out what its values would take.
     let experience =

@@ -88,6 +88,9 @@ pub const SUMMARY_FILE: &str = "summary.json";
 pub const CONFIG_FILE: &str = "config.toml";
 pub const PROGRESS_FILE: &str = "progress.json";
 pub const EXPERIENCE_FILE: &str = "experience.bin";
+/// What a learning affordance source (an online camera model) had learned when training ended,
+/// so that `eval` plays the shield the run's own evaluation kept to.
+pub const AFFORDANCES_FILE: &str = "affordances.bin";
 
 /// A run being trained in its folder.
 pub struct TrainingRun {
@@ -112,7 +115,12 @@ impl TrainingRun {
     pub fn create(out: &Path, config: RunConfig, scene: LoadedScene, force: bool) -> Result<Self> {
         let mut run = Self::start(out, config, scene)?;
         run.lock = Some(OutputLock::acquire(out)?);
-        prepare_dir(out, SUMMARY_FILE, force, &[PROGRESS_FILE, EXPERIENCE_FILE])?;
+        prepare_dir(
+            out,
+            SUMMARY_FILE,
+            force,
+            &[PROGRESS_FILE, EXPERIENCE_FILE, AFFORDANCES_FILE],
+        )?;
         remove_checkpoint_files(out, None)?;
         write_atomic(&out.join(CONFIG_FILE), run.config.to_toml().as_bytes())?;
         Ok(run)
@@ -346,6 +354,9 @@ impl TrainingRun {
         }
         let spec = &self.spec;
         let grid = spec.scene.grid;
+        if let Some(bytes) = self.affordances.learned() {
+            write_atomic(&self.out.join(AFFORDANCES_FILE), &bytes)?;
+        }
         self.learner.consolidate();
         let evaluation = evaluate(
             &mut self.env,
