@@ -249,6 +249,98 @@ fn the_adaptive_shield_survives_a_label_that_cuts_every_route() {
     assert!(eval.mean_std().mean >= 0.7, "{:?}", eval.mean_std());
 }
 
+/// A warning of the moment (a camera's, in one draw): `action` forbidden in `state`, every other
+/// pair afforded.
+struct WarnsAt {
+    all: ActionMask,
+    state: StateCode,
+    action: Action,
+}
+impl Affordances for WarnsAt {
+    fn afforded(&mut self, s: StateCode) -> ActionMask {
+        let mut a = self.all;
+        if s == self.state {
+            a.remove(self.action);
+        }
+        a
+    }
+}
+
+/// The deployed policy plans around a pair the shield forbids now: without the replanner the
+/// greedy choice takes the next best value, which assumed the pair, and never reaches the goal;
+/// with it the policy takes another known route. Where nothing is forbidden the replanner
+/// changes nothing, the evaluation's draws included.
+#[test]
+fn the_greedy_policy_plans_around_a_pair_the_shield_forbids_now() {
+    let scene = Scene::paper(3, 1).unwrap();
+    let all = scene.grid.all_actions();
+    let method = Method {
+        affordances: AffordanceSpec::None,
+        mode: Mode::Shield,
+        techniques: Techniques::BEST,
+    };
+    let run = spec(scene, method, 300, 2);
+    let mut env = GridEnv::new(scene, 100);
+    let mut every = WarnsAt {
+        all,
+        state: StateCode(u64::MAX),
+        action: Action::Clean,
+    };
+    let mut learner = run.learner(&env);
+    for _ in 0..300 {
+        learner.run_episode(&mut env, &mut every, &mut NoObserver);
+    }
+    learner.consolidate();
+    let grid = scene.grid;
+    let mut play = |source: &mut WarnsAt, replan: bool| {
+        let replanner = if replan {
+            learner.replanner(&grid)
+        } else {
+            None
+        };
+        evaluate(&mut env, &learner.q, source, Mode::Shield, 10, 5, replanner)
+    };
+    let plain = play(&mut every, false);
+    assert_eq!(plain.success_rate(), 1.0);
+    assert_eq!(play(&mut every, true), plain);
+    // The greedy route's pairs, each forbidden in turn: where another route is known, the
+    // planned policy takes it and the plain one loops.
+    let greedy = |s: StateCode| {
+        let row = learner.q.row(s);
+        all.iter()
+            .max_by(|a, b| row[a.index()].total_cmp(&row[b.index()]))
+            .unwrap()
+    };
+    let mut route = Vec::new();
+    let mut route_env = GridEnv::new(scene, 100);
+    let mut s = route_env.reset(0);
+    loop {
+        let a = greedy(s);
+        route.push((s, a));
+        let step = route_env.step(a);
+        if step.terminated || step.truncated {
+            break;
+        }
+        s = step.observation;
+    }
+    let mut planned_around = 0;
+    for &(state, action) in &route {
+        let mut warns = WarnsAt { all, state, action };
+        let stuck = play(&mut warns, false);
+        let planned = play(&mut warns, true);
+        assert!(planned.success_rate() >= stuck.success_rate());
+        if planned.success_rate() == 1.0 && stuck.success_rate() == 0.0 {
+            assert!(planned.mean_std().mean < plain.mean_std().mean);
+            planned_around += 1;
+        }
+    }
+    assert!(
+        planned_around > 0,
+        "no pair of the {}-step route was planned around",
+        route.len()
+    );
+}
+
 /// Per seed 0–3 of `method` on `scene` (1000 episodes): the greedy return and the training
 /// failures.
 fn returns_and_failures(scene: Scene, method: Method) -> Vec<(f64, usize)> {
