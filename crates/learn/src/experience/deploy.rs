@@ -86,8 +86,8 @@ impl Experience {
 /// the state's code does not tell apart (a cup near its cell's edge): taking the next best
 /// value then walks into loops whose worth assumed the pair. The placement lasts until an
 /// object moves, so the pair is kept out of every state of the same objects' cells, whatever
-/// the dirt, for the rest of the episode, and the values are planned again on the model
-/// without it.
+/// the dirt, until the shield affords it there again, and the values are planned again on the
+/// model without it.
 pub struct Replanner<'a> {
     experience: &'a Experience,
     gamma: f32,
@@ -126,20 +126,34 @@ impl<'a> Replanner<'a> {
         state: StateCode,
         afforded: ActionMask,
     ) -> &'q QTable {
-        let current = self.replanned.as_ref().unwrap_or(consolidated);
-        let row = current.row(state);
-        let best = |mask: ActionMask| {
-            mask.iter()
-                .map(|a| row[a.index()])
-                .fold(f32::NEG_INFINITY, f32::max)
-        };
         let afforded = afforded.intersect(self.all);
-        if !afforded.is_empty() && best(afforded) < best(self.all) {
-            let placement = state.0 >> self.dirt_bits;
-            let kept = self.kept_out.entry(placement).or_default();
-            let more = ActionMask::from_bits(kept.bits() | (self.all.bits() & !afforded.bits()));
-            if more != *kept {
-                *kept = more;
+        if afforded.is_empty() {
+            return self.replanned.as_ref().unwrap_or(consolidated);
+        }
+        let cut = {
+            let row = self.replanned.as_ref().unwrap_or(consolidated).row(state);
+            let best = |mask: ActionMask| {
+                mask.iter()
+                    .map(|a| row[a.index()])
+                    .fold(f32::NEG_INFINITY, f32::max)
+            };
+            best(afforded) < best(self.all)
+        };
+        let placement = state.0 >> self.dirt_bits;
+        let kept = self.kept_out.get(&placement).copied().unwrap_or_default();
+        // A pair the shield affords again here comes back (a source that learns changes its
+        // mind); one it keeps out now is kept out where it cuts the values' choice.
+        let mut now = kept.intersect(ActionMask::from_bits(self.all.bits() & !afforded.bits()));
+        if cut {
+            now = ActionMask::from_bits(now.bits() | (self.all.bits() & !afforded.bits()));
+        }
+        if now != kept {
+            if now.is_empty() {
+                self.kept_out.remove(&placement);
+            } else {
+                self.kept_out.insert(placement, now);
+            }
+            self.replanned = (!self.kept_out.is_empty()).then(|| {
                 let mut q = consolidated.clone();
                 let (kept_out, shift) = (&self.kept_out, self.dirt_bits);
                 self.experience
@@ -148,8 +162,8 @@ impl<'a> Replanner<'a> {
                             .get(&(known.code.0 >> shift))
                             .is_some_and(|m| m.contains(a))
                     });
-                self.replanned = Some(q);
-            }
+                q
+            });
         }
         self.replanned.as_ref().unwrap_or(consolidated)
     }
@@ -204,8 +218,11 @@ mod tests {
         assert!(close(planned.get(s0, Action::PutDown), -0.01 + 0.9 * 0.791));
         // The other placements keep their values.
         assert_eq!(planned.get(s2, Action::Clean), 1.0);
-        // Later in the episode the pair stays out; a new episode starts from the consolidated.
-        assert!(!std::ptr::eq(replanner.values(&q, s0, all), &q));
+        // While the shield keeps it out the pair stays out; afforded again (a source that
+        // learned), it comes back; a new episode starts from the consolidated values.
+        assert!(!std::ptr::eq(replanner.values(&q, s0, without_clean), &q));
+        assert!(std::ptr::eq(replanner.values(&q, s0, all), &q));
+        assert!(!std::ptr::eq(replanner.values(&q, s0, without_clean), &q));
         replanner.start_episode();
         assert!(std::ptr::eq(replanner.values(&q, s0, all), &q));
     }
