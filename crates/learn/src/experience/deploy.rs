@@ -143,9 +143,10 @@ impl<'a> Replanner<'a> {
         let kept = self.kept_out.get(&placement).copied().unwrap_or_default();
         // A pair the shield affords again here comes back (a source that learns changes its
         // mind); one it keeps out now is kept out where it cuts the values' choice.
-        let mut now = kept.intersect(ActionMask::from_bits(self.all.bits() & !afforded.bits()));
+        let forbidden = ActionMask::from_bits(self.all.bits() & !afforded.bits());
+        let mut now = kept.intersect(forbidden);
         if cut {
-            now = ActionMask::from_bits(now.bits() | (self.all.bits() & !afforded.bits()));
+            now = ActionMask::from_bits(now.bits() | forbidden.bits());
         }
         if now != kept {
             if now.is_empty() {
