@@ -6,7 +6,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 use serde::Serialize;
 use tabletop_grid::Affordances;
-use tabletop_learn::{Checkpoint, MeanStd, Method, Replanner, SarsaConfig, evaluate};
+use tabletop_learn::{Checkpoint, MeanStd, Method, SarsaConfig, evaluate};
 
 use crate::config::RunConfig;
 use crate::scene_file::{self, LoadedScene};
@@ -122,10 +122,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         method.mode,
         args.episodes,
         args.seed,
-        experience
-            .as_ref()
-            .filter(|_| method.techniques.planning > 0)
-            .map(|e| Replanner::new(e, &grid, gamma)),
+        experience.as_ref().and_then(|e| e.replanner(&grid, gamma)),
     );
     let steps: Vec<f64> = evaluation.episodes.iter().map(|e| e.steps as f64).collect();
     let report = EvalReport {

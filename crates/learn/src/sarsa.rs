@@ -169,8 +169,7 @@ impl Learner {
     pub fn replanner(&self, grid: &tabletop_grid::Grid) -> Option<Replanner<'_>> {
         self.experience
             .as_deref()
-            .filter(|e| e.techniques.planning > 0)
-            .map(|e| Replanner::new(e, grid, self.config.gamma as f32))
+            .and_then(|e| e.replanner(grid, self.config.gamma as f32))
     }
 
     /// Episodes run so far.

@@ -99,6 +99,14 @@ pub struct Replanner<'a> {
     replanned: Option<QTable>,
 }
 
+impl Experience {
+    /// The replanner of an agent that plans (whose deployed values are consolidated on its
+    /// model); none for one that does not.
+    pub fn replanner(&self, grid: &Grid, gamma: f32) -> Option<Replanner<'_>> {
+        (self.techniques.planning > 0).then(|| Replanner::new(self, grid, gamma))
+    }
+}
+
 impl<'a> Replanner<'a> {
     pub fn new(experience: &'a Experience, grid: &Grid, gamma: f32) -> Replanner<'a> {
         Replanner {
