@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 use serde::Serialize;
-use tabletop_grid::Affordances;
 use tabletop_learn::{Checkpoint, MeanStd, Method, SarsaConfig, evaluate};
 
 use crate::config::RunConfig;
@@ -98,11 +97,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     // The shield the run's evaluation kept to: what its source had learned by the end.
     let learned = args.policy.with_file_name(AFFORDANCES_FILE);
     if learned.exists() {
-        let bytes = std::fs::read(&learned)
-            .with_context(|| format!("cannot read {}", learned.display()))?;
-        affordances
-            .restore_learned(&bytes)
-            .map_err(|e| anyhow!("{}: {e}", learned.display()))?;
+        tabletop_runs::train::restore_learned(&mut affordances, &learned)?;
     }
     // An adaptive shield acts on the labels its experience corrected; a planning agent plans
     // again on its model where the shield keeps out what its values would take.

@@ -183,12 +183,10 @@ impl TrainingRun {
         }
         if let (Some(g), Some(_)) = (progress.generation, run.affordances.learned()) {
             // What the affordance source learned before the checkpoint.
-            let path = out.join(checkpoint_file(g, "affordances"));
-            let bytes =
-                std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
-            run.affordances
-                .restore_learned(&bytes)
-                .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+            restore_learned(
+                &mut run.affordances,
+                &out.join(checkpoint_file(g, "affordances")),
+            )?;
         }
         run.done_before = progress.records.len();
         run.records = progress.records;
@@ -441,6 +439,15 @@ impl RunObserver for Watching<'_> {
     fn before_checkpoint(&mut self, _episodes: u32) -> Result<()> {
         Ok(())
     }
+}
+
+/// Gives `source` back what it had learned, as saved at `path` (a checkpoint's, or a finished
+/// run's [`AFFORDANCES_FILE`]).
+pub fn restore_learned(source: &mut AffordanceSource, path: &Path) -> Result<()> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    source
+        .restore_learned(&bytes)
+        .map_err(|e| anyhow!("{}: {e}", path.display()))
 }
 
 /// `progress-N.q.bin`, `progress-N.experience.bin`, `progress-N.affordances.bin` (what a learning
