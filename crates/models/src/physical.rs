@@ -178,26 +178,26 @@ pub fn train_cnn(
         network_json,
         config.seed,
     )?;
-    let mut cameras = vec![Vec::new(); network.cameras.len()];
-    let mut held = Vec::with_capacity(3 * examples);
+    // The examples' inputs are pooled from their frames a batch at a time, not all at once:
+    // at full resolution all of them would not fit in memory beside the frames.
+    let examples_at: Vec<(usize, usize)> = rows
+        .iter()
+        .enumerate()
+        .flat_map(|(k, rows)| rows.iter().map(move |&i| (k, i)))
+        .collect();
     let (mut actions, mut labels) = (Vec::with_capacity(examples), Vec::with_capacity(examples));
-    for (d, rows) in data.iter().zip(&rows) {
-        d.inputs_into(&network, rows, &mut cameras, &mut held)?;
-        for &i in rows {
-            let row = &d.dataset.rows[i];
-            actions.push(row.action.index() as u32);
-            labels.push(row.failed as u8 as f32);
-        }
+    for &(k, i) in &examples_at {
+        let row = &data[k].dataset.rows[i];
+        actions.push(row.action.index() as u32);
+        labels.push(row.failed as u8 as f32);
     }
-    let cnn = model.cnn().expect("a cnn");
-    let (cameras, held) = cnn.tensors(examples, cameras, held)?;
     let failed = labels.iter().filter(|&&l| l > 0.5).count().max(1);
     let weight = ((examples - failed.min(examples)) as f32 / failed as f32).clamp(1.0, 20.0);
     let weights: Vec<f32> = labels
         .iter()
         .map(|&l| if l > 0.5 { weight } else { 1.0 })
         .collect();
-    let device = held.device().clone();
+    let device = candle_core::Device::Cpu;
     let actions = Tensor::from_vec(actions, (examples, 1), &device)?;
     let labels_t = Tensor::from_vec(labels.clone(), examples, &device)?;
     let weights = Tensor::from_vec(weights, examples, &device)?;
@@ -205,15 +205,18 @@ pub fn train_cnn(
     let batch = config.batch.min(examples);
     let cnn = model.cnn().expect("a cnn");
     for step in 0..config.steps {
-        let index: Vec<u32> = (0..batch)
+        let picks: Vec<u32> = (0..batch)
             .map(|_| trainer.rng.random_range(0..examples) as u32)
             .collect();
-        let index = Tensor::from_vec(index, batch, &device)?;
-        let xs = cameras
-            .iter()
-            .map(|c| c.index_select(&index, 0))
-            .collect::<Result<Vec<_>, _>>()?;
-        let logits = cnn.logits(&xs, &held.index_select(&index, 0)?)?;
+        let mut cameras = vec![Vec::new(); network.cameras.len()];
+        let mut held = Vec::with_capacity(3 * batch);
+        for &e in &picks {
+            let (k, i) = examples_at[e as usize];
+            data[k].inputs_into(&network, &[i], &mut cameras, &mut held)?;
+        }
+        let (xs, held) = cnn.tensors(batch, cameras, held)?;
+        let index = Tensor::from_vec(picks, batch, &device)?;
+        let logits = cnn.logits(&xs, &held)?;
         // Only the action taken has a label: its logit.
         let logit = logits
             .gather(&actions.index_select(&index, 0)?, 1)?
