@@ -94,21 +94,22 @@ impl FramedDataset<'_> {
     }
 
     /// The network's inputs of `rows`, appended to `cameras` (per camera, their floats end to
-    /// end) and `held` (the held one-hots).
+    /// end) and `held` (the held one-hots); `read` is where [`Self::cameras_read`] found the
+    /// network's cameras.
     fn inputs_into(
         &self,
         config: &CnnConfig,
+        read: &[usize],
         rows: &[usize],
         cameras: &mut [Vec<f32>],
         held: &mut Vec<f32>,
     ) -> Result<(), ModelError> {
         let grid = self.dataset.grid;
-        let read = self.cameras_read(config).map_err(ModelError::Mismatch)?;
         for &row in rows {
             let seen = self.seen(row).ok_or_else(|| {
                 ModelError::Mismatch(format!("row {} has no frames in the dataset", row + 2))
             })?;
-            for ((out, camera), &i) in cameras.iter_mut().zip(&config.cameras).zip(&read) {
+            for ((out, camera), &i) in cameras.iter_mut().zip(&config.cameras).zip(read) {
                 camera_input(config, camera, seen[i], out);
             }
             let state = grid.decode_fields(self.dataset.rows[row].state);
@@ -126,7 +127,8 @@ impl FramedDataset<'_> {
     ) -> Result<(Vec<Vec<f32>>, Vec<f32>), ModelError> {
         let mut cameras = vec![Vec::new(); config.cameras.len()];
         let mut held = Vec::with_capacity(3 * rows.len());
-        self.inputs_into(config, rows, &mut cameras, &mut held)?;
+        let read = self.cameras_read(config).map_err(ModelError::Mismatch)?;
+        self.inputs_into(config, &read, rows, &mut cameras, &mut held)?;
         Ok((cameras, held))
     }
 }
@@ -156,10 +158,15 @@ pub fn train_cnn(
     let first = data
         .first()
         .ok_or_else(|| ModelError::Mismatch("no dataset to train on".into()))?;
-    for (k, d) in data.iter().enumerate() {
-        d.cameras_read(&network)
-            .map_err(|e| ModelError::Mismatch(format!("dataset {}: {e}", k + 1)))?;
-    }
+    // Where each dataset keeps the network's cameras, checked once for every batch.
+    let reads = data
+        .iter()
+        .enumerate()
+        .map(|(k, d)| {
+            d.cameras_read(&network)
+                .map_err(|e| ModelError::Mismatch(format!("dataset {}: {e}", k + 1)))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let split = config.split;
     let rows: Vec<Vec<usize>> = data
         .iter()
@@ -212,7 +219,7 @@ pub fn train_cnn(
         let mut held = Vec::with_capacity(3 * batch);
         for &e in &picks {
             let (k, i) = examples_at[e as usize];
-            data[k].inputs_into(&network, &[i], &mut cameras, &mut held)?;
+            data[k].inputs_into(&network, &reads[k], &[i], &mut cameras, &mut held)?;
         }
         let (xs, held) = cnn.tensors(batch, cameras, held)?;
         let index = Tensor::from_vec(picks, batch, &device)?;
