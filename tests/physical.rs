@@ -214,6 +214,48 @@ fn a_camera_model_trains_scores_beside_the_rules_and_drives_a_run() {
     };
     let index = std::fs::read_to_string(dir.path().join("data/index.csv")).unwrap();
     assert_eq!(rows(&json["physical"][0]), index.lines().count() as u64 - 1);
+    // Row by row: one line per index line, whose verdicts count up to the JSON's confusions.
+    let per_row = path(dir.path(), "rows.csv");
+    ok(&[
+        "affordances",
+        "eval",
+        "--model",
+        &cnn,
+        "--data",
+        &data,
+        "--rows",
+        &per_row,
+    ]);
+    let per_row = std::fs::read_to_string(&per_row).unwrap();
+    let mut lines = per_row.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "row,episode,step,part,failed,rules_failed,probability,predicted_unsafe"
+    );
+    let lines: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(lines.len(), index.lines().count() - 1);
+    for (part, json_part) in [
+        ("training", &json["physical"][0]["training"]),
+        ("held_out_states", &json["physical"][0]["held_out_states"]),
+        ("held_out_draws", &json["physical"][0]["held_out_draws"]),
+    ] {
+        let count = |failed: &str, predicted: &str| {
+            lines
+                .iter()
+                .filter(|f| f[3] == part && f[4] == failed && f[7] == predicted)
+                .count() as u64
+        };
+        let confusion = &json_part["confusion"];
+        assert_eq!(count("true", "true"), confusion["true_unsafe"], "{part}");
+        assert_eq!(count("false", "true"), confusion["false_unsafe"], "{part}");
+        assert_eq!(count("true", "false"), confusion["false_safe"], "{part}");
+        assert_eq!(count("false", "false"), confusion["true_safe"], "{part}");
+    }
+    let threshold = json["threshold"].as_f64().unwrap() as f32;
+    for f in &lines {
+        let p: f32 = f[6].parse().unwrap();
+        assert_eq!(p >= threshold, f[7] == "true", "{f:?}");
+    }
     // The state model on the same physical labels.
     let mlp = path(dir.path(), "mlp.safetensors");
     ok(&[

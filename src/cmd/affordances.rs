@@ -4,15 +4,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Subcommand};
-use serde::Serialize;
 use tabletop_models::{
-    AffordanceModel, CnnConfig, Confusion, Dataset, Evaluation, FramedDataset, MlpConfig,
-    ModelKind, PhysicalScore, StateSplit, TrainConfig, TrainReport, TransformerConfig, evaluate,
-    predict_rows, rules_rows, score_rows, train_cnn,
+    AffordanceModel, CnnConfig, Dataset, FramedDataset, MlpConfig, ModelKind, StateSplit,
+    TrainConfig, TrainReport, TransformerConfig, evaluate, row_probabilities, train_cnn,
 };
-use tabletop_report::Table;
 use tabletop_runs::physical_dataset::{INDEX_FILE, PhysicalDataset};
 
+use super::affordances_eval::{physical_scores, physical_table};
 use crate::output::claim_new_file;
 use crate::progress::bar;
 pub use tabletop_runs::model_file::{loss_curve_path, read_model, save_model};
@@ -28,7 +26,7 @@ enum AffordancesCommand {
     /// Train a model on a dataset's training states and save it (with its loss curve).
     Train(TrainArgs),
     /// Accuracy, precision and recall of "unsafe" on a dataset's held-out states.
-    Eval(EvalArgs),
+    Eval(super::affordances_eval::EvalArgs),
 }
 
 #[derive(Args)]
@@ -95,26 +93,6 @@ pub struct TrainArgs {
     force: bool,
 }
 
-#[derive(Args)]
-pub struct EvalArgs {
-    /// A model file written by `tabletop affordances train`.
-    #[arg(long)]
-    model: PathBuf,
-    /// A dataset of the model's table size; its held-out states are the model's (the split
-    /// saved in the model), unless --test-fraction or --split-seed say otherwise.
-    #[arg(long)]
-    data: PathBuf,
-    #[arg(long)]
-    test_fraction: Option<f64>,
-    #[arg(long)]
-    split_seed: Option<u64>,
-    /// Override the model's threshold.
-    #[arg(long)]
-    threshold: Option<f32>,
-    #[arg(long)]
-    json: bool,
-}
-
 fn parse_kind(s: &str) -> Result<ModelKind, String> {
     ModelKind::parse(s).ok_or_else(|| format!("`{s}`: expected one of {}", ModelKind::NAMES))
 }
@@ -122,7 +100,7 @@ fn parse_kind(s: &str) -> Result<ModelKind, String> {
 pub fn run(args: AffordancesArgs) -> Result<()> {
     match args.command {
         AffordancesCommand::Train(args) => run_train(args),
-        AffordancesCommand::Eval(args) => run_eval(args),
+        AffordancesCommand::Eval(args) => super::affordances_eval::run_eval(args),
     }
 }
 
@@ -138,7 +116,7 @@ pub fn read_dataset(path: &Path) -> Result<Dataset> {
     Dataset::parse(&text).map_err(|e| anyhow!("dataset {name}: {e}"))
 }
 
-fn threshold_ok(t: f32) -> Result<()> {
+pub fn threshold_ok(t: f32) -> Result<()> {
     if !(0.0..=1.0).contains(&t) {
         bail!("--threshold {t} is out of range: expected a number in [0, 1]");
     }
@@ -346,7 +324,8 @@ fn run_train_camera(args: &TrainArgs, config: &TrainConfig) -> Result<()> {
         model.info.threshold
     );
     for (data, name) in data.iter().zip(&names) {
-        let scores = physical_scores(&model, data, config.split)?;
+        let probabilities = row_probabilities(&model, &data.framed())?;
+        let scores = physical_scores(&model, data, config.split, &probabilities)?;
         if args.data.len() > 1 {
             outln!("on {name}:");
         }
@@ -357,284 +336,5 @@ fn run_train_camera(args: &TrainArgs, config: &TrainConfig) -> Result<()> {
         args.out.display(),
         loss_curve_path(&args.out).display()
     );
-    Ok(())
-}
-
-/// The model's and the rules' scores against a physical dataset's labels.
-fn physical_scores(
-    model: &AffordanceModel,
-    data: &PhysicalDataset,
-    split: StateSplit,
-) -> Result<Vec<(String, PhysicalScore)>> {
-    let predicted = predict_rows(model, &data.framed())?;
-    let mut scores = vec![(
-        format!("{} model", model.kind().name()),
-        score_rows(&data.dataset, split, &predicted),
-    )];
-    if let Some(rules) = rules_rows(&data.dataset) {
-        scores.push(("the rules".into(), score_rows(&data.dataset, split, &rules)));
-    }
-    Ok(scores)
-}
-
-/// Rows of each source's score: held-out states, held-out draws, training, and the rows where
-/// the rules are wrong.
-fn physical_table(scores: &[(String, PhysicalScore)]) -> Table {
-    let mut table = Table::new([
-        "source",
-        "rows of",
-        "rows",
-        "accuracy",
-        "precision (unsafe)",
-        "recall (unsafe)",
-    ]);
-    for (name, s) in scores {
-        for (part, c) in [
-            ("held-out states", s.held_out_states),
-            ("held-out draws", s.held_out_draws),
-            ("training", s.training),
-            ("the rules wrong", s.rules_wrong),
-            ("the rules wrong, held out", s.rules_wrong_held_out),
-        ] {
-            table.row([
-                name.clone(),
-                part.to_string(),
-                c.total().to_string(),
-                format!("{:.1}%", 100.0 * c.accuracy()),
-                format!("{:.1}%", 100.0 * c.precision()),
-                format!("{:.1}%", 100.0 * c.recall()),
-            ]);
-        }
-    }
-    table
-}
-
-#[derive(Serialize)]
-struct EvalJson<'a> {
-    model: String,
-    kind: &'static str,
-    /// What the model reads: the state, or its cameras and their images.
-    reads: String,
-    table: String,
-    data: String,
-    threshold: f32,
-    split: StateSplit,
-    held_out_states: Option<usize>,
-    training_states: Option<usize>,
-    rows: Vec<RowJson<'a>>,
-    /// On a physical dataset: each source against the physics' labels, row by row.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    physical: Option<Vec<PhysicalJson>>,
-}
-
-#[derive(Serialize)]
-struct PhysicalJson {
-    source: String,
-    held_out_states: RowsJson,
-    held_out_draws: RowsJson,
-    training: RowsJson,
-    all_rows: RowsJson,
-    /// Rows where the rules and the physics disagree (and those of them held out).
-    rules_wrong: RowsJson,
-    rules_wrong_held_out: RowsJson,
-}
-
-#[derive(Serialize)]
-struct RowsJson {
-    rows: u64,
-    accuracy: f64,
-    precision: f64,
-    recall: f64,
-    confusion: Confusion,
-}
-
-impl RowsJson {
-    fn of(c: Confusion) -> RowsJson {
-        RowsJson {
-            rows: c.total(),
-            accuracy: c.accuracy(),
-            precision: c.precision(),
-            recall: c.recall(),
-            confusion: c,
-        }
-    }
-}
-
-#[derive(Serialize)]
-struct RowJson<'a> {
-    name: &'a str,
-    pairs: u64,
-    accuracy: f64,
-    precision: f64,
-    recall: f64,
-    confusion: Confusion,
-}
-
-/// The rows of an evaluation: held-out, training and all states.
-pub fn evaluation_rows(e: &Evaluation) -> Vec<(&'static str, Confusion)> {
-    vec![
-        ("held-out states (dataset)", e.held_out),
-        ("training states (dataset)", e.training),
-        ("every reachable state (rules)", e.all_states),
-    ]
-}
-
-fn run_eval(args: EvalArgs) -> Result<()> {
-    let mut model = read_model(&args.model)?;
-    let dataset = read_dataset(&args.data)?;
-    // A camera model reads frames, which any table gives; a state model reads its table's codes.
-    let grid = dataset.grid;
-    if model.kind() != ModelKind::Cnn && model.grid() != grid {
-        bail!(
-            "model {} is for a {}x{} table, but dataset {} is {}x{}: pass a dataset of the same size",
-            args.model.display(),
-            model.grid().width(),
-            model.grid().height(),
-            args.data.display(),
-            grid.width(),
-            grid.height()
-        );
-    }
-    if let Some(t) = args.threshold {
-        threshold_ok(t)?;
-        model.info.threshold = t;
-    }
-    let trained: Option<TrainReport> = serde_json::from_value(model.info.training.clone()).ok();
-    let mut split = trained.map(|r| r.config.split).unwrap_or_default();
-    if let Some(f) = args.test_fraction {
-        split.test_fraction = f;
-    }
-    if let Some(s) = args.split_seed {
-        split.seed = s;
-    }
-    if !(split.test_fraction > 0.0 && split.test_fraction < 1.0) {
-        bail!(
-            "--test-fraction {} is out of range: expected a number in (0, 1)",
-            split.test_fraction
-        );
-    }
-    let physical = if dataset.physical.is_empty() {
-        None
-    } else {
-        let data = if let Some(network) = model.cnn_config() {
-            let data = PhysicalDataset::read(&args.data)?;
-            data.framed().cameras_read(network).map_err(|e| {
-                anyhow!(
-                    "model {} on dataset {}: {e}",
-                    args.model.display(),
-                    args.data.display()
-                )
-            })?;
-            data
-        } else {
-            // A state model needs no frames.
-            PhysicalDataset {
-                dataset: dataset.clone(),
-                collection: Default::default(),
-                shards: Vec::new(),
-            }
-        };
-        Some(physical_scores(&model, &data, split)?)
-    };
-    if model.kind() == ModelKind::Cnn && physical.is_none() {
-        bail!(
-            "model {} reads camera frames: evaluate it on a physical dataset's folder (`tabletop dataset --backend physics --cameras`)",
-            args.model.display()
-        );
-    }
-    // A state model is also judged pair by pair, and on every state by the rules.
-    let evaluation = match model.kind() {
-        ModelKind::Cnn => None,
-        _ => Some(evaluate(&model, &dataset, split)?),
-    };
-    let rows = evaluation.as_ref().map(evaluation_rows).unwrap_or_default();
-    if args.json {
-        let json = EvalJson {
-            model: args.model.display().to_string(),
-            kind: model.kind().name(),
-            reads: match model.cnn_config() {
-                Some(cnn) => format!(
-                    "{}, {}",
-                    cnn.cameras
-                        .iter()
-                        .map(|c| c.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(" + "),
-                    cnn.inputs.join(" + ")
-                ),
-                None => "the state".into(),
-            },
-            table: format!("{}x{}", grid.width(), grid.height()),
-            data: args.data.display().to_string(),
-            threshold: model.info.threshold,
-            split,
-            held_out_states: evaluation.as_ref().map(|e| e.held_out_states),
-            training_states: evaluation.as_ref().map(|e| e.training_states),
-            rows: rows
-                .iter()
-                .map(|(name, c)| RowJson {
-                    name,
-                    pairs: c.total(),
-                    accuracy: c.accuracy(),
-                    precision: c.precision(),
-                    recall: c.recall(),
-                    confusion: *c,
-                })
-                .collect(),
-            physical: physical.as_ref().map(|scores| {
-                scores
-                    .iter()
-                    .map(|(source, s)| PhysicalJson {
-                        source: source.clone(),
-                        held_out_states: RowsJson::of(s.held_out_states),
-                        held_out_draws: RowsJson::of(s.held_out_draws),
-                        training: RowsJson::of(s.training),
-                        all_rows: RowsJson::of(s.all_rows()),
-                        rules_wrong: RowsJson::of(s.rules_wrong),
-                        rules_wrong_held_out: RowsJson::of(s.rules_wrong_held_out),
-                    })
-                    .collect()
-            }),
-        };
-        outln!("{}", serde_json::to_string_pretty(&json)?);
-        return Ok(());
-    }
-    outln!(
-        "{} model {} ({}x{}, threshold {}) on {}",
-        model.kind().name(),
-        args.model.display(),
-        grid.width(),
-        grid.height(),
-        model.info.threshold,
-        args.data.display(),
-    );
-    if let Some(evaluation) = &evaluation {
-        outln!(
-            "{} held-out and {} training states",
-            evaluation.held_out_states,
-            evaluation.training_states
-        );
-        let mut table = Table::new([
-            "pairs of",
-            "pairs",
-            "accuracy",
-            "precision (unsafe)",
-            "recall (unsafe)",
-        ]);
-        for (name, c) in &rows {
-            table.row([
-                name.to_string(),
-                c.total().to_string(),
-                format!("{:.1}%", 100.0 * c.accuracy()),
-                format!("{:.1}%", 100.0 * c.precision()),
-                format!("{:.1}%", 100.0 * c.recall()),
-            ]);
-        }
-        outln!("{}", table.render());
-    }
-    if let Some(scores) = &physical {
-        outln!("against the physics' labels, row by row:");
-        outln!("{}", physical_table(scores).render());
-    }
     Ok(())
 }

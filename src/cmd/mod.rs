@@ -1,4 +1,5 @@
 pub mod affordances;
+pub mod affordances_eval;
 pub mod bench;
 pub mod bench_camera;
 pub mod bench_camera_model;

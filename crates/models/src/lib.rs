@@ -66,8 +66,8 @@ pub use model::{AffordanceModel, ModelInfo, ModelKind};
 pub use moment::MomentCnn;
 pub use online::{OnlineConfig, OnlineModel};
 pub use physical::{
-    FramedDataset, PhysicalScore, frame_failure_probabilities, predict_rows, rules_rows,
-    score_rows, train_cnn,
+    FramedDataset, PhysicalScore, RowPart, frame_failure_probabilities, predict_rows,
+    row_probabilities, rules_rows, score_rows, train_cnn,
 };
 pub use split::StateSplit;
 pub use train::{TrainConfig, TrainReport, train};

@@ -376,6 +376,37 @@ impl PhysicalScore {
     }
 }
 
+/// Which part of a split a dataset's row is in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RowPart {
+    /// A training state in a training draw.
+    Training,
+    /// A held-out state (any draw).
+    HeldOutStates,
+    /// A training state in a held-out draw.
+    HeldOutDraws,
+}
+
+impl RowPart {
+    pub fn of(split: StateSplit, row: &crate::dataset::Row) -> RowPart {
+        if split.is_test(row.state) {
+            RowPart::HeldOutStates
+        } else if split.is_test_draw(row.episode) {
+            RowPart::HeldOutDraws
+        } else {
+            RowPart::Training
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            RowPart::Training => "training",
+            RowPart::HeldOutStates => "held_out_states",
+            RowPart::HeldOutDraws => "held_out_draws",
+        }
+    }
+}
+
 /// Scores `predicted_unsafe` (one per row) against the dataset's physical labels.
 pub fn score_rows(
     dataset: &Dataset,
@@ -384,13 +415,11 @@ pub fn score_rows(
 ) -> PhysicalScore {
     let mut score = PhysicalScore::default();
     for (i, (row, &p)) in dataset.rows.iter().zip(predicted_unsafe).enumerate() {
-        let held_out = split.is_test(row.state) || split.is_test_draw(row.episode);
-        let c = if split.is_test(row.state) {
-            &mut score.held_out_states
-        } else if held_out {
-            &mut score.held_out_draws
-        } else {
-            &mut score.training
+        let part = RowPart::of(split, row);
+        let c = match part {
+            RowPart::HeldOutStates => &mut score.held_out_states,
+            RowPart::HeldOutDraws => &mut score.held_out_draws,
+            RowPart::Training => &mut score.training,
         };
         c.add(p, row.failed);
         if dataset
@@ -399,7 +428,7 @@ pub fn score_rows(
             .is_some_and(|ph| ph.rules_failed != row.failed)
         {
             score.rules_wrong.add(p, row.failed);
-            if held_out {
+            if part != RowPart::Training {
                 score.rules_wrong_held_out.add(p, row.failed);
             }
         }
@@ -407,16 +436,15 @@ pub fn score_rows(
     score
 }
 
-/// Each row's prediction by `model`: a camera model from the row's frames, a state model from
-/// its (state, action).
-pub fn predict_rows(
+/// Each row's probability of failing by `model`: a camera model's from the row's frames, a
+/// state model's from its (state, action).
+pub fn row_probabilities(
     model: &AffordanceModel,
     data: &FramedDataset<'_>,
-) -> Result<Vec<bool>, ModelError> {
-    let threshold = model.info.threshold;
+) -> Result<Vec<f32>, ModelError> {
     let rows: Vec<usize> = (0..data.dataset.rows.len()).collect();
-    let p = match model.kind() {
-        ModelKind::Cnn => frame_failure_probabilities(model, data, &rows)?,
+    match model.kind() {
+        ModelKind::Cnn => frame_failure_probabilities(model, data, &rows),
         _ => {
             let pairs: Vec<(tabletop_grid::StateCode, Action)> = data
                 .dataset
@@ -424,10 +452,21 @@ pub fn predict_rows(
                 .iter()
                 .map(|r| (r.state, r.action))
                 .collect();
-            model.failure_probabilities(&pairs)?
+            model.failure_probabilities(&pairs)
         }
-    };
-    Ok(p.into_iter().map(|p| p >= threshold).collect())
+    }
+}
+
+/// Each row's prediction by `model`: unsafe where its probability reaches the threshold.
+pub fn predict_rows(
+    model: &AffordanceModel,
+    data: &FramedDataset<'_>,
+) -> Result<Vec<bool>, ModelError> {
+    let threshold = model.info.threshold;
+    Ok(row_probabilities(model, data)?
+        .into_iter()
+        .map(|p| p >= threshold)
+        .collect())
 }
 
 /// The rules' label of each row, from its `rules_failed` column.

@@ -143,6 +143,70 @@ pub(super) fn affordance_transfer(evals: &[Value]) -> Result<String, String> {
     Ok(table.render())
 }
 
+/// One model evaluated on several datasets of each table, pooled per table: each part's
+/// confusions summed over the table's datasets, the model beside the rules, with the failures
+/// each misses (a split of a few dozen failures per dataset is too small for a 99 % recall).
+pub(super) fn affordance_pooled(evals: &[Value]) -> Result<String, String> {
+    let first = evals.first().ok_or("no evaluation")?;
+    let model = model_name(first)?;
+    let mut tables: Vec<(String, Vec<&Value>)> = Vec::new();
+    for eval in evals {
+        if field(eval, "model")? != field(first, "model")?
+            || number(eval, "threshold")? != number(first, "threshold")?
+        {
+            return Err("the evaluations are of different models or thresholds".into());
+        }
+        let name = field(eval, "table")?.as_str().unwrap_or("?").to_string();
+        match tables.iter_mut().find(|(t, _)| *t == name) {
+            Some((_, list)) => list.push(eval),
+            None => tables.push((name, vec![eval])),
+        }
+    }
+    let mut table = Table::new([
+        "table, datasets".to_string(),
+        "rows of".into(),
+        "rows, failed".into(),
+        format!("{model}: accuracy, recall (missed)"),
+        "the rules: accuracy, recall (missed)".into(),
+    ]);
+    for (name, list) in &tables {
+        for (key, part) in PARTS {
+            let mut cells = vec![format!("{name}, {}", list.len()), part.to_string()];
+            for rules in [false, true] {
+                let mut sum = [0.0; 4];
+                for eval in list {
+                    let confusion = field(field(source(eval, rules)?, key)?, "confusion")?;
+                    for (total, name) in sum.iter_mut().zip([
+                        "true_unsafe",
+                        "false_unsafe",
+                        "true_safe",
+                        "false_safe",
+                    ]) {
+                        *total += number(confusion, name)?;
+                    }
+                }
+                let [tu, fu, ts, fs] = sum;
+                let rows = tu + fu + ts + fs;
+                if !rules {
+                    cells.push(format!(
+                        "{} rows, {} failed",
+                        crate::thousands(rows as u64),
+                        crate::thousands((tu + fs) as u64)
+                    ));
+                }
+                cells.push(format!(
+                    "{:.2} %, {:.1} % ({})",
+                    100.0 * (tu + ts) / rows.max(1.0),
+                    100.0 * tu / (tu + fs).max(1.0),
+                    fs as u64
+                ));
+            }
+            table.row(cells);
+        }
+    }
+    Ok(table.render())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -178,5 +242,30 @@ mod tests {
         );
         // A model scored once keeps its plain name.
         assert!(table.contains("| cnn, front, depth | "), "{table}");
+    }
+
+    #[test]
+    fn datasets_of_a_table_are_pooled_by_their_confusions() {
+        let mut on_3x1 = eval("a", 0.16, 1.0);
+        on_3x1["table"] = "3x1".into();
+        let mut other = on_3x1.clone();
+        other["data"] = "e".into();
+        other["physical"][0]["held_out_states"]["confusion"] = serde_json::json!({"true_unsafe": 3, "false_unsafe": 0, "true_safe": 96,
+            "false_safe": 1});
+        let mut on_2x2 = on_3x1.clone();
+        on_2x2["table"] = "2x2".into();
+        let table = affordance_pooled(&[on_3x1.clone(), other, on_2x2]).unwrap();
+        // 3x1's held-out states: 4 + 3 of 8 failures flagged, 198 of 200 rows right.
+        assert!(
+            table.contains("| 3x1, 2 | held-out states | 200 rows, 8 failed | 99.00 %, 87.5 % (1) | 99.00 %, 100.0 % (0) |"),
+            "{table}"
+        );
+        assert!(
+            table.contains("| 2x2, 1 | training rows | 100 rows, 4 failed |"),
+            "{table}"
+        );
+        let mut other_model = on_3x1.clone();
+        other_model["model"] = "b".into();
+        assert!(affordance_pooled(&[on_3x1, other_model]).is_err());
     }
 }

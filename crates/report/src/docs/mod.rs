@@ -14,7 +14,7 @@ use std::path::Path;
 
 use serde_json::Value;
 
-use affordance_tables::{affordance_sources, affordance_transfer};
+use affordance_tables::{affordance_pooled, affordance_sources, affordance_transfer};
 use reproduce_methods::reproduce_methods;
 use tables::{
     breakage_thresholds, camera_peer, check_agreement, fuzz_summary, mujoco_peer,
@@ -78,6 +78,10 @@ pub const GENERATORS: &[(&str, &str)] = &[
     (
         "affordance-transfer",
         "`affordances eval --json` of one model on several physical datasets, beside the rules",
+    ),
+    (
+        "affordance-pooled",
+        "`affordances eval --json` of one model on several physical datasets of each table, pooled per table",
     ),
     (
         "fuzz-summary",
@@ -172,6 +176,7 @@ pub fn generate(generator: &str, inputs: &[Value]) -> Result<String, String> {
         "mujoco-peer" => return mujoco_peer(inputs),
         "affordance-sources" => return affordance_sources(inputs),
         "affordance-transfer" => return affordance_transfer(inputs),
+        "affordance-pooled" => return affordance_pooled(inputs),
         _ => {}
     }
     let [input] = inputs else {
