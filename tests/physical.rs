@@ -189,6 +189,7 @@ fn a_camera_model_trains_scores_beside_the_rules_and_drives_a_run() {
         text.contains("held-out draws") && text.contains("the rules"),
         "{text}"
     );
+    let per_row = path(dir.path(), "rows.csv");
     let json: serde_json::Value = serde_json::from_str(&ok(&[
         "affordances",
         "eval",
@@ -197,6 +198,8 @@ fn a_camera_model_trains_scores_beside_the_rules_and_drives_a_run() {
         "--data",
         &data,
         "--json",
+        "--rows",
+        &per_row,
     ]))
     .unwrap();
     let sources: Vec<&str> = json["physical"]
@@ -215,17 +218,6 @@ fn a_camera_model_trains_scores_beside_the_rules_and_drives_a_run() {
     let index = std::fs::read_to_string(dir.path().join("data/index.csv")).unwrap();
     assert_eq!(rows(&json["physical"][0]), index.lines().count() as u64 - 1);
     // Row by row: one line per index line, whose verdicts count up to the JSON's confusions.
-    let per_row = path(dir.path(), "rows.csv");
-    ok(&[
-        "affordances",
-        "eval",
-        "--model",
-        &cnn,
-        "--data",
-        &data,
-        "--rows",
-        &per_row,
-    ]);
     let per_row = std::fs::read_to_string(&per_row).unwrap();
     let mut lines = per_row.lines();
     assert_eq!(
