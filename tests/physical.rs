@@ -320,6 +320,15 @@ fn a_camera_model_trains_scores_beside_the_rules_and_drives_a_run() {
         ]);
         assert!(text.contains("trained 3 episodes"), "{text}");
     }
+    // A trained model is fine-tuned at a tenth of the rate a fresh one learns at (the learner's
+    // state, saved with the run, keeps its settings as JSON).
+    let saved = |out: &str| std::fs::read(dir.path().join(out).join("affordances.bin")).unwrap();
+    let fine_tuned = |bytes: &[u8]| {
+        let rate = br#"learning_rate\":0.0001,\""#;
+        bytes.windows(rate.len()).any(|w| w == rate)
+    };
+    assert!(fine_tuned(&saved("online")));
+    assert!(!fine_tuned(&saved("fresh")));
     // `eval` plays the shield the run's own evaluation kept to: what the model had learned.
     assert!(dir.path().join("online/affordances.bin").exists());
     let summary: serde_json::Value = serde_json::from_str(

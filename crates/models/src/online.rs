@@ -49,6 +49,17 @@ impl Default for OnlineConfig {
     }
 }
 
+impl OnlineConfig {
+    /// For a model trained on a dataset: a tenth of the rate, so that one run's few thousand
+    /// steps refine what it learned from far more rows rather than overwrite it.
+    pub fn fine_tuning() -> OnlineConfig {
+        OnlineConfig {
+            learning_rate: 1e-4,
+            ..OnlineConfig::default()
+        }
+    }
+}
+
 /// One example: the network's inputs, the action, its outcome.
 #[derive(Clone, Debug, PartialEq)]
 struct Example {

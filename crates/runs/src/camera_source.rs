@@ -51,15 +51,18 @@ pub fn run_environment(
         method.affordances,
         AffordanceSpec::Model { online: true, .. }
     );
-    let model = match camera_model(method)? {
-        Some(model) => model,
+    let (model, online_config) = match camera_model(method)? {
+        Some(model) => (model, OnlineConfig::fine_tuning()),
         None if !online => {
             return Ok((
                 AnyEnv::new(backend, scene, max_steps)?,
                 method.affordances.build_for_run(scene.scene.grid, run_seed),
             ));
         }
-        None => fresh_camera_model(scene, run_seed)?,
+        None => (
+            fresh_camera_model(scene, run_seed)?,
+            OnlineConfig::default(),
+        ),
     };
     if backend != "physics" {
         bail!(
@@ -73,11 +76,7 @@ pub fn run_environment(
     let grid = scene.scene.grid;
     let source = if online {
         let seed = stream_seed(run_seed, ONLINE_STREAM);
-        CameraAffordances::online(
-            OnlineModel::new(model, OnlineConfig::default(), seed)?,
-            sight,
-            grid,
-        )
+        CameraAffordances::online(OnlineModel::new(model, online_config, seed)?, sight, grid)
     } else {
         CameraAffordances::new(Arc::new(model), sight, grid)
     };
