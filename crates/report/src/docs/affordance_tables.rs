@@ -156,6 +156,12 @@ pub(super) fn affordance_pooled(evals: &[Value]) -> Result<String, String> {
         {
             return Err("the evaluations are of different models or thresholds".into());
         }
+        let data = field(eval, "data")?;
+        if evals.iter().filter(|e| e.get("data") == Some(data)).count() > 1 {
+            return Err(format!(
+                "dataset {data} is listed twice: it would be counted twice"
+            ));
+        }
         let name = field(eval, "table")?.as_str().unwrap_or("?").to_string();
         match tables.iter_mut().find(|(t, _)| *t == name) {
             Some((_, list)) => list.push(eval),
@@ -254,6 +260,7 @@ mod tests {
             "false_safe": 1});
         let mut on_2x2 = on_3x1.clone();
         on_2x2["table"] = "2x2".into();
+        on_2x2["data"] = "f".into();
         let table = affordance_pooled(&[on_3x1.clone(), other, on_2x2]).unwrap();
         // 3x1's held-out states: 4 + 3 of 8 failures flagged, 198 of 200 rows right.
         assert!(
@@ -266,6 +273,8 @@ mod tests {
         );
         let mut other_model = on_3x1.clone();
         other_model["model"] = "b".into();
-        assert!(affordance_pooled(&[on_3x1, other_model]).is_err());
+        other_model["data"] = "g".into();
+        assert!(affordance_pooled(&[on_3x1.clone(), other_model]).is_err());
+        assert!(affordance_pooled(&[on_3x1.clone(), on_3x1]).is_err());
     }
 }
