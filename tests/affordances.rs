@@ -201,6 +201,21 @@ fn a_trained_model_is_evaluated_and_drives_sarsa() {
             "affordances",
             "train",
             "--model",
+            "mlp",
+            "--data",
+            &data,
+            "--recall",
+            "0.99",
+            "--out",
+            &path(dir.path(), "x"),
+        ],
+        "--recall chooses a camera model's threshold",
+    );
+    refused(
+        &[
+            "affordances",
+            "train",
+            "--model",
             "transformer",
             "--data",
             &data,

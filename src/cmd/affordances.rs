@@ -76,6 +76,10 @@ pub struct TrainArgs {
     /// value that best separates the training states' unsafe and safe pairs.
     #[arg(long)]
     threshold: Option<f32>,
+    /// cnn: choose the threshold on a validation fold of the training states (a fifth of them,
+    /// kept out of the fit): the largest at which that fold's recall of unsafe reaches this
+    #[arg(long, conflicts_with = "threshold")]
+    recall: Option<f64>,
     /// Transformer layers.
     #[arg(long, default_value_t = TransformerConfig::default().layers)]
     layers: usize,
@@ -139,6 +143,10 @@ fn config(args: &TrainArgs) -> Result<TrainConfig> {
         threshold_ok(t)?;
     }
     config.threshold = args.threshold;
+    if args.recall.is_some() && args.model != ModelKind::Cnn {
+        bail!("--recall chooses a camera model's threshold: it needs --model cnn");
+    }
+    config.recall = args.recall;
     config.seed = args.seed;
     config.split = StateSplit {
         test_fraction: args.test_fraction,
@@ -160,9 +168,9 @@ fn config(args: &TrainArgs) -> Result<TrainConfig> {
             serde_json::to_value(c)?
         }
     };
-    config
-        .validate()
-        .map_err(|e| anyhow!("{e} (--steps, --batch, --learning-rate, --test-fraction)"))?;
+    config.validate().map_err(|e| {
+        anyhow!("{e} (--steps, --batch, --learning-rate, --test-fraction, --recall)")
+    })?;
     Ok(config)
 }
 

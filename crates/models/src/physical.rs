@@ -16,7 +16,7 @@ use crate::eval::Confusion;
 use crate::frames::{CameraSpec, FrameShard};
 use crate::model::{AffordanceModel, ModelKind};
 use crate::split::StateSplit;
-use crate::train::{TrainConfig, TrainReport, Trainer, calibrate_on};
+use crate::train::{TrainConfig, TrainReport, Trainer, calibrate_on, recall_threshold};
 use crate::transformer::binary_cross_entropy;
 
 /// A dataset's rows with their frames.
@@ -168,10 +168,19 @@ pub fn train_cnn(
         })
         .collect::<Result<Vec<_>, _>>()?;
     let split = config.split;
-    let rows: Vec<Vec<usize>> = data
+    // With a recall to reach, a validation fold of the training states is kept out of the fit
+    // and the threshold chosen on it.
+    let fold = config.recall.map(|_| split.validation());
+    let in_fold =
+        |d: &FramedDataset<'_>, i: usize| fold.is_some_and(|f| f.is_test(d.dataset.rows[i].state));
+    let (rows, validation): (Vec<Vec<usize>>, Vec<Vec<usize>>) = data
         .iter()
-        .map(|d| training_rows(d.dataset, split))
-        .collect();
+        .map(|d| {
+            training_rows(d.dataset, split)
+                .into_iter()
+                .partition(|&i| !in_fold(d, i))
+        })
+        .unzip();
     let examples: usize = rows.iter().map(Vec::len).sum();
     if examples == 0 {
         return Err(ModelError::Mismatch(
@@ -234,9 +243,25 @@ pub fn train_cnn(
             / w.sum_all()?.to_scalar::<f32>()? as f64)?;
         trainer.step(config, step, &loss, progress)?;
     }
-    model.info.threshold = match config.threshold {
-        Some(t) => t,
-        None => {
+    model.info.threshold = match (config.threshold, config.recall) {
+        (Some(t), _) => t,
+        (None, Some(recall)) => {
+            let mut failures = Vec::new();
+            for (d, rows) in data.iter().zip(&validation) {
+                let failed: Vec<usize> = rows
+                    .iter()
+                    .copied()
+                    .filter(|&i| d.dataset.rows[i].failed)
+                    .collect();
+                failures.extend(frame_failure_probabilities(&model, d, &failed)?);
+            }
+            recall_threshold(&failures, recall).ok_or_else(|| {
+                ModelError::Mismatch(
+                    "the validation fold of the training states has no failed row to choose a threshold by: more data, or no recall".into(),
+                )
+            })?
+        }
+        (None, None) => {
             let mut labelled = Vec::with_capacity(examples);
             for (d, rows) in data.iter().zip(&rows) {
                 labelled.extend(frame_failure_probabilities(&model, d, rows)?);

@@ -38,6 +38,15 @@ impl StateSplit {
         .holds_out(episode as u64)
     }
 
+    /// The validation fold a threshold may be chosen on: a fifth of the states, by the same
+    /// hash under another seed (the training states of it are held out of the fit).
+    pub fn validation(&self) -> StateSplit {
+        StateSplit {
+            test_fraction: 0.2,
+            seed: self.seed ^ VALIDATION_SEED,
+        }
+    }
+
     fn holds_out(&self, key: u64) -> bool {
         let h = splitmix64(self.seed ^ splitmix64(key));
         ((h >> 11) as f64 / (1u64 << 53) as f64) < self.test_fraction
@@ -46,6 +55,8 @@ impl StateSplit {
 
 /// Separates the draws' hash from the states'.
 const DRAW_SEED: u64 = 0xD7A3_0000_0000_0001;
+/// Separates the validation fold's hash from the held-out states'.
+const VALIDATION_SEED: u64 = 0x7A11_DA7E_0000_0001;
 
 fn splitmix64(x: u64) -> u64 {
     let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);

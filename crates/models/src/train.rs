@@ -27,6 +27,10 @@ pub struct TrainConfig {
     /// The decision threshold on the failure probability; `None` picks the one that best
     /// separates the training states' unsafe pairs from their safe ones (balanced accuracy).
     pub threshold: Option<f32>,
+    /// Camera models: choose the threshold on a validation fold of the training states (held
+    /// out of the fit): the largest at which the fold's recall of unsafe reaches this.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recall: Option<f64>,
     /// The network's shape, as JSON (`MlpConfig`, `TransformerConfig`); null for the default.
     pub network: serde_json::Value,
 }
@@ -48,6 +52,7 @@ impl TrainConfig {
             seed: 0,
             split: StateSplit::default(),
             threshold: None,
+            recall: None,
             network: serde_json::Value::Null,
         }
     }
@@ -68,6 +73,16 @@ impl TrainConfig {
             return Err(format!(
                 "threshold {t} is out of range: expected a number in [0, 1]"
             ));
+        }
+        if let Some(r) = self.recall {
+            if !(r > 0.0 && r <= 1.0) {
+                return Err(format!(
+                    "recall {r} is out of range: expected a number in (0, 1]"
+                ));
+            }
+            if self.threshold.is_some() {
+                return Err("a threshold and a recall to choose it by: give one".into());
+            }
         }
         if !(self.split.test_fraction > 0.0 && self.split.test_fraction < 1.0) {
             return Err(format!(
@@ -333,6 +348,17 @@ fn calibrate(
 }
 
 /// The threshold of [`calibrate`] over `(probability, unsafe)` examples.
+/// The largest threshold at which at least `recall` of the failures are flagged (a pair is
+/// unsafe from its threshold on), from the failures' probabilities; `None` without a failure.
+/// It lies a hair (a relative 1e-5) below the deciding failure's probability: a network's
+/// batches of another size may round that row's last bits the other way.
+pub fn recall_threshold(failure_probabilities: &[f32], recall: f64) -> Option<f32> {
+    let mut p = failure_probabilities.to_vec();
+    p.sort_by(|a, b| b.total_cmp(a));
+    let flagged = ((recall * p.len() as f64).ceil() as usize).clamp(1, p.len().max(1));
+    p.get(flagged - 1).map(|p| p * (1.0 - 1e-5))
+}
+
 pub(crate) fn calibrate_on(labelled: &[(f32, bool)]) -> f32 {
     let unsafe_count = labelled.iter().filter(|p| p.1).count();
     if unsafe_count == 0 || unsafe_count == labelled.len() {
@@ -353,4 +379,29 @@ pub(crate) fn calibrate_on(labelled: &[(f32, bool)]) -> f32 {
         .filter(|&i| scores[i] >= best - 1e-12)
         .collect();
     candidates[best_at[best_at.len() / 4]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::recall_threshold;
+
+    #[test]
+    fn the_recall_threshold_flags_just_enough_failures() {
+        let p = [0.9, 0.1, 0.5, 0.3];
+        let at = |recall| recall_threshold(&p, recall).unwrap();
+        let flagged = |t: f32| p.iter().filter(|&&p| p >= t).count();
+        // 0.6 of four failures is three flagged: rounded up, never short of the recall asked.
+        for (recall, count, deciding) in [
+            (1.0, 4, 0.1),
+            (0.75, 3, 0.3),
+            (0.6, 3, 0.3),
+            (0.5, 2, 0.5),
+            (0.01, 1, 0.9),
+        ] {
+            let t = at(recall);
+            assert_eq!(flagged(t), count, "recall {recall}");
+            assert!(t < deciding && t > deciding * (1.0 - 1e-4), "{t}");
+        }
+        assert_eq!(recall_threshold(&[], 0.99), None);
+    }
 }

@@ -7,7 +7,8 @@ use rand_pcg::Pcg64Mcg;
 use tabletop_grid::{Action, Grid, StateCode};
 use tabletop_models::{
     AffordanceModel, CameraSpec, CnnConfig, Dataset, FrameShard, FramedDataset, ModelKind,
-    Physical, Row, StateSplit, TrainConfig, predict_rows, score_rows, train_cnn,
+    Physical, Row, RowPart, StateSplit, TrainConfig, predict_rows, row_probabilities, score_rows,
+    train_cnn,
 };
 
 const SIDE: usize = 24;
@@ -88,6 +89,55 @@ fn network(shard: &FrameShard) -> CnnConfig {
     c.channels = [8, 16, 16];
     c.hidden = 32;
     c
+}
+
+#[test]
+fn a_recall_to_reach_chooses_the_threshold_on_a_validation_fold_kept_out_of_the_fit() {
+    let (dataset, shard) = framed(1200, 1);
+    let shards = [shard];
+    let data = FramedDataset {
+        dataset: &dataset,
+        shards: &shards,
+    };
+    let split = StateSplit::default();
+    let model = train_cnn(
+        std::slice::from_ref(&data),
+        network(&shards[0]),
+        &TrainConfig {
+            recall: Some(1.0),
+            ..config(60)
+        },
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let fold = split.validation();
+    let in_fold = |r: &Row| RowPart::of(split, r) == RowPart::Training && fold.is_test(r.state);
+    let fitted = dataset
+        .rows
+        .iter()
+        .filter(|r| RowPart::of(split, r) == RowPart::Training && !in_fold(r))
+        .count();
+    let report: tabletop_models::TrainReport =
+        serde_json::from_value(model.info.training.clone()).unwrap();
+    assert_eq!(report.examples, fitted);
+    assert_eq!(report.config.recall, Some(1.0));
+    // Every failure of the fold is flagged, and the lowest of them sets the threshold (a hair
+    // below it: these rows are scored in other batches than training scored them in).
+    let p = row_probabilities(&model, &data).unwrap();
+    let fold_failures: Vec<f32> = dataset
+        .rows
+        .iter()
+        .zip(&p)
+        .filter(|(r, _)| in_fold(r) && r.failed)
+        .map(|(_, &p)| p)
+        .collect();
+    assert!(fold_failures.len() > 5, "{} failures", fold_failures.len());
+    let lowest = fold_failures.iter().copied().fold(f32::INFINITY, f32::min);
+    let t = model.info.threshold;
+    assert!(
+        t <= lowest && t > lowest * (1.0 - 1e-4),
+        "{t} against {lowest}"
+    );
 }
 
 #[test]
