@@ -183,34 +183,21 @@ fn a_trained_model_is_evaluated_and_drives_sarsa() {
         ],
         "exists",
     );
-    refused(
-        &[
-            "affordances",
-            "train",
-            "--model",
-            "gru",
-            "--data",
-            &data,
-            "--out",
-            &path(dir.path(), "x"),
-        ],
-        "expected one of mlp, transformer, cnn",
-    );
-    refused(
-        &[
-            "affordances",
-            "train",
-            "--model",
-            "mlp",
-            "--data",
-            &data,
-            "--recall",
-            "0.99",
-            "--out",
-            &path(dir.path(), "x"),
-        ],
-        "--recall chooses a camera model's threshold",
-    );
+    let fresh = path(dir.path(), "x");
+    for (flags, needle) in [
+        (
+            &["--model", "gru"][..],
+            "expected one of mlp, transformer, cnn",
+        ),
+        (
+            &["--model", "mlp", "--recall", "0.99"][..],
+            "--recall chooses a camera model's threshold",
+        ),
+    ] {
+        let mut args = vec!["affordances", "train", "--data", &data, "--out", &fresh];
+        args.extend(flags);
+        refused(&args, needle);
+    }
     refused(
         &[
             "affordances",

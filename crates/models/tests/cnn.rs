@@ -91,25 +91,36 @@ fn network(shard: &FrameShard) -> CnnConfig {
     c
 }
 
+/// A camera model trained by `config` on a dataset whose failures only the pixels tell, with
+/// the dataset and its frames.
+fn trained_on_pixels(config: &TrainConfig) -> (Dataset, Vec<FrameShard>, AffordanceModel) {
+    let (dataset, shard) = framed(1200, 1);
+    let shards = vec![shard];
+    let data = FramedDataset {
+        dataset: &dataset,
+        shards: &shards,
+    };
+    let model = train_cnn(
+        std::slice::from_ref(&data),
+        network(&shards[0]),
+        config,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    (dataset, shards, model)
+}
+
 #[test]
 fn a_recall_to_reach_chooses_the_threshold_on_a_validation_fold_kept_out_of_the_fit() {
-    let (dataset, shard) = framed(1200, 1);
-    let shards = [shard];
+    let (dataset, shards, model) = trained_on_pixels(&TrainConfig {
+        recall: Some(1.0),
+        ..config(60)
+    });
     let data = FramedDataset {
         dataset: &dataset,
         shards: &shards,
     };
     let split = StateSplit::default();
-    let model = train_cnn(
-        std::slice::from_ref(&data),
-        network(&shards[0]),
-        &TrainConfig {
-            recall: Some(1.0),
-            ..config(60)
-        },
-        &mut |_, _| {},
-    )
-    .unwrap();
     let fold = split.validation();
     let in_fold = |r: &Row| RowPart::of(split, r) == RowPart::Training && fold.is_test(r.state);
     let fitted = dataset
@@ -142,20 +153,12 @@ fn a_recall_to_reach_chooses_the_threshold_on_a_validation_fold_kept_out_of_the_
 
 #[test]
 fn the_camera_network_learns_what_only_the_pixels_say() {
-    let (dataset, shard) = framed(1200, 1);
-    let shards = [shard];
+    let (dataset, shards, model) = trained_on_pixels(&config(400));
     let data = FramedDataset {
         dataset: &dataset,
         shards: &shards,
     };
     let split = StateSplit::default();
-    let model = train_cnn(
-        std::slice::from_ref(&data),
-        network(&shards[0]),
-        &config(400),
-        &mut |_, _| {},
-    )
-    .unwrap();
     let score = score_rows(&dataset, split, &predict_rows(&model, &data).unwrap());
     for (part, c) in [
         ("held-out states", score.held_out_states),
