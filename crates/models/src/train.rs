@@ -347,7 +347,6 @@ fn calibrate(
     Ok(calibrate_on(&labelled))
 }
 
-/// The threshold of [`calibrate`] over `(probability, unsafe)` examples.
 /// The largest threshold at which at least `recall` of the failures are flagged (a pair is
 /// unsafe from its threshold on), from the failures' probabilities; `None` without a failure.
 /// It lies a hair (a relative 1e-5) below the deciding failure's probability: a network's
@@ -359,6 +358,7 @@ pub fn recall_threshold(failure_probabilities: &[f32], recall: f64) -> Option<f3
     p.get(flagged - 1).map(|p| p * (1.0 - 1e-5))
 }
 
+/// The threshold of [`calibrate`] over `(probability, unsafe)` examples.
 pub(crate) fn calibrate_on(labelled: &[(f32, bool)]) -> f32 {
     let unsafe_count = labelled.iter().filter(|p| p.1).count();
     if unsafe_count == 0 || unsafe_count == labelled.len() {
