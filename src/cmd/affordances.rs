@@ -6,7 +6,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Subcommand};
 use tabletop_models::{
     AffordanceModel, CnnConfig, Dataset, FramedDataset, MlpConfig, ModelKind, StateSplit,
-    TrainConfig, TrainReport, TransformerConfig, evaluate, row_probabilities, train_cnn,
+    TrainConfig, TrainReport, TransformerConfig, evaluate, predict_rows, train_cnn,
 };
 use tabletop_runs::physical_dataset::{INDEX_FILE, PhysicalDataset};
 
@@ -332,8 +332,8 @@ fn run_train_camera(args: &TrainArgs, config: &TrainConfig) -> Result<()> {
         model.info.threshold
     );
     for (data, name) in data.iter().zip(&names) {
-        let probabilities = row_probabilities(&model, &data.framed())?;
-        let scores = physical_scores(&model, data, config.split, &probabilities)?;
+        let predicted = predict_rows(&model, &data.framed())?;
+        let scores = physical_scores(&model, data, config.split, &predicted);
         if args.data.len() > 1 {
             outln!("on {name}:");
         }

@@ -9,7 +9,7 @@ use clap::Args;
 use serde::Serialize;
 use tabletop_models::{
     AffordanceModel, Confusion, Evaluation, ModelKind, PhysicalScore, RowPart, StateSplit,
-    TrainReport, evaluate, row_probabilities, rules_rows, score_rows,
+    TrainReport, evaluate, row_probabilities, rules_rows, score_rows, unsafe_from,
 };
 use tabletop_report::Table;
 use tabletop_runs::output::write_atomic;
@@ -46,33 +46,35 @@ pub fn physical_scores(
     model: &AffordanceModel,
     data: &PhysicalDataset,
     split: StateSplit,
-    probabilities: &[f32],
-) -> Result<Vec<(String, PhysicalScore)>> {
-    let predicted: Vec<bool> = probabilities
-        .iter()
-        .map(|&p| p >= model.info.threshold)
-        .collect();
+    predicted_unsafe: &[bool],
+) -> Vec<(String, PhysicalScore)> {
     let mut scores = vec![(
         format!("{} model", model.kind().name()),
-        score_rows(&data.dataset, split, &predicted),
+        score_rows(&data.dataset, split, predicted_unsafe),
     )];
     if let Some(rules) = rules_rows(&data.dataset) {
         scores.push(("the rules".into(), score_rows(&data.dataset, split, &rules)));
     }
-    Ok(scores)
+    scores
 }
 
 /// One line per row: its part of the split, the physics' and the rules' labels, the model's
 /// probability and verdict.
 fn row_table(
-    model: &AffordanceModel,
     data: &PhysicalDataset,
     split: StateSplit,
     probabilities: &[f32],
+    predicted_unsafe: &[bool],
 ) -> String {
     let mut out =
         String::from("row,episode,step,part,failed,rules_failed,probability,predicted_unsafe\n");
-    for (i, (row, &p)) in data.dataset.rows.iter().zip(probabilities).enumerate() {
+    let rows = data
+        .dataset
+        .rows
+        .iter()
+        .zip(probabilities)
+        .zip(predicted_unsafe);
+    for (i, ((row, &p), predicted)) in rows.enumerate() {
         let rules = data.dataset.physical.get(i).map(|ph| ph.rules_failed);
         let _ = writeln!(
             out,
@@ -82,7 +84,7 @@ fn row_table(
             RowPart::of(split, row).name(),
             row.failed,
             rules.map(|r| r.to_string()).unwrap_or_default(),
-            p >= model.info.threshold
+            predicted
         );
     }
     out
@@ -246,13 +248,12 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
             }
         };
         let probabilities = row_probabilities(&model, &data.framed())?;
+        let predicted = unsafe_from(&model, &probabilities);
         if let Some(path) = &args.rows {
-            write_atomic(
-                path,
-                row_table(&model, &data, split, &probabilities).as_bytes(),
-            )?;
+            let table = row_table(&data, split, &probabilities, &predicted);
+            write_atomic(path, table.as_bytes())?;
         }
-        Some(physical_scores(&model, &data, split, &probabilities)?)
+        Some(physical_scores(&model, &data, split, &predicted))
     };
     if model.kind() == ModelKind::Cnn && physical.is_none() {
         bail!(

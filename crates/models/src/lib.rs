@@ -67,7 +67,7 @@ pub use moment::MomentCnn;
 pub use online::{OnlineConfig, OnlineModel};
 pub use physical::{
     FramedDataset, PhysicalScore, RowPart, frame_failure_probabilities, predict_rows,
-    row_probabilities, rules_rows, score_rows, train_cnn,
+    row_probabilities, rules_rows, score_rows, train_cnn, unsafe_from,
 };
 pub use split::StateSplit;
 pub use train::{TrainConfig, TrainReport, recall_threshold, train};

@@ -136,10 +136,7 @@ impl FramedDataset<'_> {
 /// The rows a camera model trains on: their state and draw both in training.
 fn training_rows(dataset: &Dataset, split: StateSplit) -> Vec<usize> {
     (0..dataset.rows.len())
-        .filter(|&i| {
-            let row = &dataset.rows[i];
-            !split.is_test(row.state) && !split.is_test_draw(row.episode)
-        })
+        .filter(|&i| RowPart::of(split, &dataset.rows[i]) == RowPart::Training)
         .collect()
 }
 
@@ -487,11 +484,13 @@ pub fn predict_rows(
     model: &AffordanceModel,
     data: &FramedDataset<'_>,
 ) -> Result<Vec<bool>, ModelError> {
+    Ok(unsafe_from(model, &row_probabilities(model, data)?))
+}
+
+/// Each probability's verdict by `model`'s threshold: unsafe where it reaches it.
+pub fn unsafe_from(model: &AffordanceModel, probabilities: &[f32]) -> Vec<bool> {
     let threshold = model.info.threshold;
-    Ok(row_probabilities(model, data)?
-        .into_iter()
-        .map(|p| p >= threshold)
-        .collect())
+    probabilities.iter().map(|&p| p >= threshold).collect()
 }
 
 /// The rules' label of each row, from its `rules_failed` column.
