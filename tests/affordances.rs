@@ -193,6 +193,14 @@ fn a_trained_model_is_evaluated_and_drives_sarsa() {
             &["--model", "mlp", "--recall", "0.99"][..],
             "--recall chooses a camera model's threshold",
         ),
+        (
+            &["--model", "cnn", "--recall-on", "training"][..],
+            "--recall <RECALL>",
+        ),
+        (
+            &["--model", "cnn", "--recall", "1", "--recall-on", "all"][..],
+            "expected one of fold, training",
+        ),
     ] {
         let mut args = vec!["affordances", "train", "--data", &data, "--out", &fresh];
         args.extend(flags);

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Subcommand};
 use tabletop_models::{
-    AffordanceModel, CnnConfig, Dataset, FramedDataset, MlpConfig, ModelKind, StateSplit,
-    TrainConfig, TrainReport, TransformerConfig, evaluate, predict_rows, train_cnn,
+    AffordanceModel, CnnConfig, Dataset, FramedDataset, MlpConfig, ModelKind, RecallRows,
+    StateSplit, TrainConfig, TrainReport, TransformerConfig, evaluate, predict_rows, train_cnn,
 };
 use tabletop_runs::physical_dataset::{INDEX_FILE, PhysicalDataset};
 
@@ -76,10 +76,15 @@ pub struct TrainArgs {
     /// value that best separates the training states' unsafe and safe pairs.
     #[arg(long)]
     threshold: Option<f32>,
-    /// cnn: choose the threshold on a validation fold of the training states (a fifth of them,
-    /// kept out of the fit): the largest at which that fold's recall of unsafe reaches this
+    /// cnn: choose the threshold for a recall: the largest at which the recall of unsafe on
+    /// --recall-on's rows reaches this
     #[arg(long, conflicts_with = "threshold")]
     recall: Option<f64>,
+    /// The rows --recall is reached on: `fold`, a validation fold of the training states (a
+    /// fifth of them, kept out of the fit), or `training`, the rows fitted (with --recall 1,
+    /// every failure trained on is flagged)
+    #[arg(long, requires = "recall", value_parser = parse_recall_rows, default_value = "fold")]
+    recall_on: RecallRows,
     /// Transformer layers.
     #[arg(long, default_value_t = TransformerConfig::default().layers)]
     layers: usize,
@@ -95,6 +100,10 @@ pub struct TrainArgs {
     /// Replace --out if it exists.
     #[arg(long)]
     force: bool,
+}
+
+fn parse_recall_rows(s: &str) -> Result<RecallRows, String> {
+    RecallRows::parse(s).ok_or_else(|| format!("`{s}`: expected one of {}", RecallRows::NAMES))
 }
 
 fn parse_kind(s: &str) -> Result<ModelKind, String> {
@@ -147,6 +156,7 @@ fn config(args: &TrainArgs) -> Result<TrainConfig> {
         bail!("--recall chooses a camera model's threshold: it needs --model cnn");
     }
     config.recall = args.recall;
+    config.recall_on = args.recall_on;
     config.seed = args.seed;
     config.split = StateSplit {
         test_fraction: args.test_fraction,

@@ -70,5 +70,5 @@ pub use physical::{
     row_probabilities, rules_rows, score_rows, train_cnn, unsafe_from,
 };
 pub use split::StateSplit;
-pub use train::{TrainConfig, TrainReport, recall_threshold, train};
+pub use train::{RecallRows, TrainConfig, TrainReport, recall_threshold, train};
 pub use transformer::TransformerConfig;

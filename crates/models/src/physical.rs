@@ -16,7 +16,7 @@ use crate::eval::Confusion;
 use crate::frames::{CameraSpec, FrameShard};
 use crate::model::{AffordanceModel, ModelKind};
 use crate::split::StateSplit;
-use crate::train::{TrainConfig, TrainReport, Trainer, calibrate_on, recall_threshold};
+use crate::train::{RecallRows, TrainConfig, TrainReport, Trainer, calibrate_on, recall_threshold};
 use crate::transformer::binary_cross_entropy;
 
 /// A dataset's rows with their frames.
@@ -165,9 +165,12 @@ pub fn train_cnn(
         })
         .collect::<Result<Vec<_>, _>>()?;
     let split = config.split;
-    // With a recall to reach, a validation fold of the training states is kept out of the fit
-    // and the threshold chosen on it.
-    let fold = config.recall.map(|_| split.validation());
+    // With a recall to reach on a fold, a validation fold of the training states is kept out
+    // of the fit and the threshold chosen on it.
+    let fold = config
+        .recall
+        .filter(|_| config.recall_on == RecallRows::Fold)
+        .map(|_| split.validation());
     let in_fold =
         |d: &FramedDataset<'_>, i: usize| fold.is_some_and(|f| f.is_test(d.dataset.rows[i].state));
     let (rows, validation): (Vec<Vec<usize>>, Vec<Vec<usize>>) = data
@@ -243,8 +246,15 @@ pub fn train_cnn(
     model.info.threshold = match (config.threshold, config.recall) {
         (Some(t), _) => t,
         (None, Some(recall)) => {
+            let (chosen_on, what) = match config.recall_on {
+                RecallRows::Fold => (
+                    &validation,
+                    "the validation fold of the training states has",
+                ),
+                RecallRows::Training => (&rows, "the training rows have"),
+            };
             let mut failures = Vec::new();
-            for (d, rows) in data.iter().zip(&validation) {
+            for (d, rows) in data.iter().zip(chosen_on) {
                 let failed: Vec<usize> = rows
                     .iter()
                     .copied()
@@ -253,9 +263,9 @@ pub fn train_cnn(
                 failures.extend(frame_failure_probabilities(&model, d, &failed)?);
             }
             recall_threshold(&failures, recall).ok_or_else(|| {
-                ModelError::Mismatch(
-                    "the validation fold of the training states has no failed row to choose a threshold by: more data, or no recall".into(),
-                )
+                ModelError::Mismatch(format!(
+                    "{what} no failed row to choose a threshold by: more data, or no recall"
+                ))
             })?
         }
         (None, None) => {

@@ -27,10 +27,13 @@ pub struct TrainConfig {
     /// The decision threshold on the failure probability; `None` picks the one that best
     /// separates the training states' unsafe pairs from their safe ones (balanced accuracy).
     pub threshold: Option<f32>,
-    /// Camera models: choose the threshold on a validation fold of the training states (held
-    /// out of the fit): the largest at which the fold's recall of unsafe reaches this.
+    /// Camera models: the threshold is the largest at which the recall of unsafe on
+    /// `recall_on`'s rows reaches this.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recall: Option<f64>,
+    /// The rows whose failures `recall` counts.
+    #[serde(default, skip_serializing_if = "RecallRows::is_fold")]
+    pub recall_on: RecallRows,
     /// The network's shape, as JSON (`MlpConfig`, `TransformerConfig`); null for the default.
     pub network: serde_json::Value,
 }
@@ -53,6 +56,7 @@ impl TrainConfig {
             split: StateSplit::default(),
             threshold: None,
             recall: None,
+            recall_on: RecallRows::Fold,
             network: serde_json::Value::Null,
         }
     }
@@ -83,6 +87,8 @@ impl TrainConfig {
             if self.threshold.is_some() {
                 return Err("a threshold and a recall to choose it by: give one".into());
             }
+        } else if self.recall_on != RecallRows::Fold {
+            return Err("rows to choose the threshold on need a recall to reach there".into());
         }
         if !(self.split.test_fraction > 0.0 && self.split.test_fraction < 1.0) {
             return Err(format!(
@@ -91,6 +97,35 @@ impl TrainConfig {
             ));
         }
         Ok(())
+    }
+}
+
+/// The rows a camera model's threshold is chosen on, for a recall.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RecallRows {
+    /// A validation fold of the training states (a fifth of them, by another hash), kept out
+    /// of the fit.
+    #[default]
+    Fold,
+    /// The rows the network was fitted on: with a recall of 1, every failure it has seen is
+    /// flagged.
+    Training,
+}
+
+impl RecallRows {
+    pub const NAMES: &'static str = "fold, training";
+
+    pub fn parse(s: &str) -> Option<RecallRows> {
+        match s {
+            "fold" => Some(RecallRows::Fold),
+            "training" => Some(RecallRows::Training),
+            _ => None,
+        }
+    }
+
+    fn is_fold(&self) -> bool {
+        *self == RecallRows::Fold
     }
 }
 

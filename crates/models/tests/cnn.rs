@@ -7,8 +7,8 @@ use rand_pcg::Pcg64Mcg;
 use tabletop_grid::{Action, Grid, StateCode};
 use tabletop_models::{
     AffordanceModel, CameraSpec, CnnConfig, Dataset, FrameShard, FramedDataset, ModelKind,
-    Physical, Row, RowPart, StateSplit, TrainConfig, predict_rows, row_probabilities, score_rows,
-    train_cnn,
+    Physical, RecallRows, Row, RowPart, StateSplit, TrainConfig, predict_rows, row_probabilities,
+    score_rows, train_cnn,
 };
 
 const SIDE: usize = 24;
@@ -110,45 +110,65 @@ fn trained_on_pixels(config: &TrainConfig) -> (Dataset, Vec<FrameShard>, Afforda
     (dataset, shards, model)
 }
 
-#[test]
-fn a_recall_to_reach_chooses_the_threshold_on_a_validation_fold_kept_out_of_the_fit() {
+/// A camera model trained for a recall of 1 on `recall_on`'s rows: it is fitted on the rows
+/// `fitted` keeps, and its threshold lies a hair below the lowest probability of a failure of
+/// the rows `chosen_on` keeps (these rows are scored in other batches than training scored
+/// them in), so that every one of those is flagged.
+fn check_recall_of_one(
+    recall_on: RecallRows,
+    fitted: &dyn Fn(&Row) -> bool,
+    chosen_on: &dyn Fn(&Row) -> bool,
+) {
     let (dataset, shards, model) = trained_on_pixels(&TrainConfig {
         recall: Some(1.0),
+        recall_on,
         ..config(60)
     });
     let data = FramedDataset {
         dataset: &dataset,
         shards: &shards,
     };
-    let split = StateSplit::default();
-    let fold = split.validation();
-    let in_fold = |r: &Row| RowPart::of(split, r) == RowPart::Training && fold.is_test(r.state);
-    let fitted = dataset
-        .rows
-        .iter()
-        .filter(|r| RowPart::of(split, r) == RowPart::Training && !in_fold(r))
-        .count();
     let report: tabletop_models::TrainReport =
         serde_json::from_value(model.info.training.clone()).unwrap();
-    assert_eq!(report.examples, fitted);
-    assert_eq!(report.config.recall, Some(1.0));
-    // Every failure of the fold is flagged, and the lowest of them sets the threshold (a hair
-    // below it: these rows are scored in other batches than training scored them in).
+    assert_eq!(
+        report.examples,
+        dataset.rows.iter().filter(|r| fitted(r)).count()
+    );
+    assert_eq!(
+        (report.config.recall, report.config.recall_on),
+        (Some(1.0), recall_on)
+    );
     let p = row_probabilities(&model, &data).unwrap();
-    let fold_failures: Vec<f32> = dataset
+    let failures: Vec<f32> = dataset
         .rows
         .iter()
         .zip(&p)
-        .filter(|(r, _)| in_fold(r) && r.failed)
+        .filter(|(r, _)| chosen_on(r) && r.failed)
         .map(|(_, &p)| p)
         .collect();
-    assert!(fold_failures.len() > 5, "{} failures", fold_failures.len());
-    let lowest = fold_failures.iter().copied().fold(f32::INFINITY, f32::min);
+    assert!(failures.len() > 5, "{} failures", failures.len());
+    let lowest = failures.iter().copied().fold(f32::INFINITY, f32::min);
     let t = model.info.threshold;
     assert!(
         t <= lowest && t > lowest * (1.0 - 1e-4),
         "{t} against {lowest}"
     );
+}
+
+#[test]
+fn a_recall_to_reach_chooses_the_threshold_on_a_validation_fold_kept_out_of_the_fit() {
+    let split = StateSplit::default();
+    let fold = split.validation();
+    let training = |r: &Row| RowPart::of(split, r) == RowPart::Training;
+    let in_fold = |r: &Row| training(r) && fold.is_test(r.state);
+    check_recall_of_one(RecallRows::Fold, &|r| training(r) && !in_fold(r), &in_fold);
+}
+
+#[test]
+fn a_recall_on_the_training_rows_fits_them_all_and_flags_every_failure_among_them() {
+    let split = StateSplit::default();
+    let training = |r: &Row| RowPart::of(split, r) == RowPart::Training;
+    check_recall_of_one(RecallRows::Training, &training, &training);
 }
 
 #[test]
