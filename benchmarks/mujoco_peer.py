@@ -1,7 +1,7 @@
 """The peer of `tabletop bench physics`: MuJoCo stepping a comparable scene, side by side.
 
     pip install mujoco
-    python benchmarks/mujoco_peer.py [--tabletop PATH] [--seconds S] [--json]
+    python benchmarks/mujoco_peer.py [--tabletop PATH] [--scene FILE] [--seconds S] [--json]
 
 The scene is the shipped arm's in MuJoCo's terms: six hinge joints with the same link lengths,
 masses and collision shapes (capsules and cylinders), position actuators, a fixed base; a table
@@ -90,9 +90,10 @@ def mujoco_rate(seconds: float, dt: float) -> dict:
     }
 
 
-def tabletop_rate(binary: str, seconds: float) -> dict:
+def tabletop_rate(binary: str, seconds: float, scene: str | None) -> dict:
     out = subprocess.run(
-        [binary, "bench", "physics", "--seconds", str(seconds), "--json"],
+        [binary, "bench", "physics", "--seconds", str(seconds), "--json"]
+        + (["--scene", scene] if scene else []),
         check=True, capture_output=True, text=True,
     ).stdout
     report = json.loads(out)
@@ -109,17 +110,23 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="interleaved runs; the best of each")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--label", default="tabletop", help="what the JSON calls this build")
+    parser.add_argument(
+        "--scene",
+        help="the scene tabletop steps (its built-in 3x1 by default); scenes/3x1-explicit.toml "
+        "integrates the velocity-dependent forces explicitly, as MuJoCo's Euler integrator does",
+    )
     args = parser.parse_args()
     # Interleaved, best of each: the machine's drift falls on both alike.
     # MuJoCo steps at the time step tabletop's bench reports, so a step is the same span of time.
     runs = []
     for _ in range(args.repeats):
-        ours = tabletop_rate(args.tabletop, args.seconds)
+        ours = tabletop_rate(args.tabletop, args.seconds, args.scene)
         runs.append((ours, mujoco_rate(args.seconds, ours["time_step"])))
     ours = max((r[0] for r in runs), key=lambda c: c["steps_per_second"])
     peer = max((r[1] for r in runs), key=lambda c: c["steps_per_second"])
     result = {
         "build": args.label,
+        "scene": args.scene or "built-in 3x1",
         "tabletop": ours,
         "mujoco": peer,
         "ratio": ours["steps_per_second"] / peer["steps_per_second"],

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # vendor/rapier3d is a released rapier3d with vendor/rapier3d.patch applied: the multibody
-# made faster, computing the same physics to the bit (tests/physics_digest.rs checks it). The
+# made faster, computing the same physics to the bit (tests/physics_digest.rs checks it), and
+# an opt-in explicit treatment of its velocity-dependent forces (`set_implicit_coriolis`). The
 # root Cargo.toml puts it in place of the crates.io one through [patch.crates-io].
 #
 #   scripts/vendor-rapier.sh diff             # vendor/rapier3d.patch := vendor/rapier3d against its release

@@ -571,6 +571,10 @@ fn bad_physics_in_a_scene_is_refused_naming_the_file_and_the_field() {
             scene("robot.toml", "[robot]\nhover_height = 0\n"),
             "robot.hover_height",
         ),
+        (
+            scene("coriolis.toml", "[physics]\ncoriolis = \"implicit\"\n"),
+            "unknown variant `implicit`, expected `semi-implicit` or `explicit`",
+        ),
     ];
     for (path, needle) in &cases {
         refused(

@@ -41,6 +41,29 @@ fn the_moving_arm_steps_the_physics_of_the_released_rapier() {
     assert_eq!(run.digest, "b92a7d552f7fa0f3");
 }
 
+/// With the velocity-dependent forces explicit (one mass matrix a step, MuJoCo's Euler
+/// integrator's treatment), the physics differs from the released crate's in rounding and is
+/// pinned by its own digests: determinism at every thread count rests on them too.
+#[test]
+fn explicit_coriolis_forces_step_the_physics_they_stepped() {
+    let mut scene = load("scenes/3x1.toml");
+    scene.file.physics.coriolis = tabletop_physics::Coriolis::Explicit;
+    let run = digest::random_episodes(&scene, 5).expect("the run");
+    assert_eq!(
+        (
+            run.actions,
+            run.failures,
+            run.physics_steps,
+            run.digest.as_str()
+        ),
+        (85, 4, 2888, "560eac6a8d0e4b91")
+    );
+    assert_eq!(
+        digest::arm_moving(&scene, 2000).expect("the run").digest,
+        "45934986af499368"
+    );
+}
+
 /// A scene named by a relative path steps the same world as by its absolute one (the Panda's
 /// collision meshes were once missed from a relative path: rapier3d-urdf joined the URDF's
 /// folder to the mesh's relative path a second time, and skipped what it could not read).

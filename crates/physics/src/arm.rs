@@ -10,6 +10,7 @@ use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use crate::arm_config::ArmConfig;
 use crate::arm_model::ArmModel;
+use crate::config::Coriolis;
 use crate::error::PhysicsError;
 
 /// One driven joint.
@@ -262,6 +263,18 @@ impl Arm {
     /// The motor targets, rad.
     pub fn targets(&self) -> &[Real] {
         &self.targets
+    }
+
+    /// How the arm's multibody integrates its velocity-dependent forces.
+    pub(crate) fn set_coriolis(
+        &self,
+        multibody_joints: &mut MultibodyJointSet,
+        coriolis: Coriolis,
+    ) {
+        let (multibody, _) = multibody_joints
+            .get_mut(self.joints[0].handle)
+            .expect("the arm's joint");
+        multibody.set_implicit_coriolis(coriolis == Coriolis::SemiImplicit);
     }
 
     /// Drives each joint towards `targets` (clamped to its limits).

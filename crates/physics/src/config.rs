@@ -20,6 +20,10 @@ pub struct PhysicsConfig {
     /// thresholds hold at 1, and each iteration recomputes the arm's multibody dynamics; rapier's
     /// own default is 4).
     pub solver_iterations: usize,
+    /// How the arm's velocity-dependent forces (Coriolis, centrifugal, gyroscopic) are
+    /// integrated: `"semi-implicit"` (the default, rapier's) or `"explicit"` (MuJoCo's Euler
+    /// integrator's: one mass matrix a step instead of two; the rules agree the same).
+    pub coriolis: Coriolis,
     pub table: TableConfig,
     pub arm: ArmConfig,
     pub cup: CupConfig,
@@ -42,6 +46,7 @@ impl Default for PhysicsConfig {
             time_step: 1.0 / 180.0,
             gravity: -9.81,
             solver_iterations: 1,
+            coriolis: Coriolis::SemiImplicit,
             table: TableConfig::default(),
             arm: ArmConfig::default(),
             cup: CupConfig::default(),
@@ -53,6 +58,19 @@ impl Default for PhysicsConfig {
             variation: VariationConfig::default(),
         }
     }
+}
+
+/// How a multibody's velocity-dependent forces enter a step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Coriolis {
+    /// Their derivative with respect to the velocities added to the mass matrix of the
+    /// acceleration solve (rapier's default): stable for links that spin fast against the step.
+    #[default]
+    SemiImplicit,
+    /// Evaluated at the step's start velocities (as MuJoCo's Euler integrator does): no second
+    /// matrix to assemble and factorise, for an arm that turns slowly against the step.
+    Explicit,
 }
 
 /// The table: a fixed box whose top carries the grid of cells. World z is up; the arm faces +x.

@@ -39,7 +39,8 @@ pub use arm_model::{ArmModel, BUILTIN_URDF};
 pub use breakage::Breakage;
 pub use camera::{CameraConfig, MAX_CAMERA_FAR, MAX_CAMERA_SIDE};
 pub use config::{
-    BreakageConfig, CupConfig, DirtConfig, PhysicsConfig, SpongeConfig, SuctionConfig, TableConfig,
+    BreakageConfig, Coriolis, CupConfig, DirtConfig, PhysicsConfig, SpongeConfig, SuctionConfig,
+    TableConfig,
 };
 pub use dirt::Dirt;
 pub use error::PhysicsError;

@@ -50,6 +50,18 @@ fn physics_meets_every_rule_of_the_3x1_table_and_agrees() {
     assert_eq!(agreement.total.rate(), 1.0);
 }
 
+/// The velocity-dependent forces made explicit (`physics.coriolis = "explicit"`) change no
+/// outcome: every state of 3x1, every action.
+#[test]
+fn explicit_coriolis_forces_agree_on_every_state_of_3x1() {
+    let mut builder = builder(3, 1);
+    builder.physics.coriolis = tabletop_physics::Coriolis::Explicit;
+    let states: Vec<State> = builder.grid.reachable_states().collect();
+    let agreement = check(&builder, &states);
+    assert_eq!(agreement.total.trials, 1440);
+    assert_eq!(agreement.total.rate(), 1.0);
+}
+
 #[test]
 fn physics_agrees_on_a_two_row_table_with_up_and_down() {
     let builder = builder(2, 2);

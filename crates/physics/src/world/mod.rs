@@ -165,6 +165,7 @@ impl World {
             &mut physics.multibody_joints,
             arm_colliders,
         )?;
+        arm.set_coriolis(&mut physics.multibody_joints, config.coriolis);
         for (collider, name) in &arm.collider_links {
             names.insert(*collider, name.clone());
         }
