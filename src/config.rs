@@ -94,6 +94,10 @@ pub struct MethodArgs {
     /// where it knows a way (its fitted estimate elsewhere; needs the guided exploration)
     #[arg(long)]
     pub objects_model: bool,
+    /// With an online source: its learner takes its AdamW steps after every N of the run's
+    /// steps (16 by default; fewer updates, a cheaper run)
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub online_every: Option<u32>,
     /// The project's best method: `--exploration guided --planning 50 --vote --mode adaptive`.
     #[arg(long, conflicts_with_all = ["mode", "lambda", "planning", "exploration", "vote"])]
     pub best: bool,
@@ -114,6 +118,7 @@ impl MethodArgs {
             caution: self.caution,
             failures_by_objects: self.failures_by_objects,
             objects_model: self.objects_model,
+            online_every: self.online_every.unwrap_or(0),
             best: self.best,
         }
     }

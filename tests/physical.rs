@@ -295,29 +295,35 @@ fn a_camera_model_trains_scores_beside_the_rules_and_drives_a_run() {
     assert!(text.contains("trained 4 episodes"), "{text}");
     let config = std::fs::read_to_string(dir.path().join("run/config.toml")).unwrap();
     assert!(config.contains("kind = \"cnn\""), "{config}");
-    // The same model learning on from the run's own outcomes; a fresh one too; a state model
-    // cannot.
-    for (source, out) in [
-        (format!("online:{cnn}"), "online"),
-        ("online".to_string(), "fresh"),
+    // The same model learning on from the run's own outcomes, at its default cadence and at
+    // another; a fresh one too; a state model cannot.
+    for (source, out, every) in [
+        (format!("online:{cnn}"), "online", None),
+        (format!("online:{cnn}"), "every", Some("5")),
+        ("online".to_string(), "fresh", None),
     ] {
+        let cadence = every.map_or(vec![], |n| vec!["--online-every", n]);
         let text = ok(&[
-            "train",
-            "--backend",
-            "physics",
-            "--scene",
-            "scenes/3x1-varied.toml",
-            "--affordances",
-            &source,
-            "--episodes",
-            "3",
-            "--max-steps",
-            "30",
-            "--eval-episodes",
-            "1",
-            "--out",
-            &path(dir.path(), out),
-        ]);
+            &[
+                "train",
+                "--backend",
+                "physics",
+                "--scene",
+                "scenes/3x1-varied.toml",
+                "--affordances",
+                &source,
+                "--episodes",
+                "3",
+                "--max-steps",
+                "30",
+                "--eval-episodes",
+                "1",
+                "--out",
+                &path(dir.path(), out),
+            ][..],
+            &cadence,
+        ]
+        .concat());
         assert!(text.contains("trained 3 episodes"), "{text}");
     }
     // A trained model is fine-tuned at a tenth of the rate a fresh one learns at (the learner's
@@ -329,6 +335,39 @@ fn a_camera_model_trains_scores_beside_the_rules_and_drives_a_run() {
     };
     assert!(fine_tuned(&saved("online")));
     assert!(!fine_tuned(&saved("fresh")));
+    // `--online-every` sets the updates' cadence, recorded with the run (its label says so).
+    let every = |bytes: &[u8], n: &str| {
+        let setting = format!(r#"every\":{n},"#);
+        bytes
+            .windows(setting.len())
+            .any(|w| w == setting.as_bytes())
+    };
+    assert!(every(&saved("online"), "16") && every(&saved("every"), "5"));
+    file_holds(dir.path(), "every/config.toml", &["online_every = 5"]);
+    file_holds(dir.path(), "every/summary.json", &["online cnn every 5"]);
+    // A physics run on 3x1 that is refused before it starts, and why.
+    let refused_run = |affordances: &str, extra: &[&str], why: &str| {
+        let out = path(dir.path(), "refused");
+        let run = [
+            "train",
+            "--backend",
+            "physics",
+            "--scene",
+            "scenes/3x1.toml",
+            "--affordances",
+            affordances,
+            "--episodes",
+            "2",
+            "--out",
+            &out,
+        ];
+        refused(&[&run[..], extra].concat(), why);
+    };
+    refused_run(
+        &format!("model:{cnn}"),
+        &["--online-every", "5"],
+        "--online-every 5 is the cadence of an online learner",
+    );
     // `eval` plays the shield the run's own evaluation kept to: what the model had learned.
     assert!(dir.path().join("online/affordances.bin").exists());
     let summary: serde_json::Value = serde_json::from_str(
@@ -355,20 +394,9 @@ fn a_camera_model_trains_scores_beside_the_rules_and_drives_a_run() {
         "fresh/config.toml",
         &["online = true", "path = \"\""],
     );
-    refused(
-        &[
-            "train",
-            "--backend",
-            "physics",
-            "--scene",
-            "scenes/3x1.toml",
-            "--affordances",
-            &format!("online:{mlp}"),
-            "--episodes",
-            "2",
-            "--out",
-            &path(dir.path(), "bad"),
-        ],
+    refused_run(
+        &format!("online:{mlp}"),
+        &[],
         "only a camera model (cnn) learns online",
     );
     let q = path(dir.path(), "run/q.bin");

@@ -34,7 +34,7 @@ def train(
     ``scene``: a shipped size such as ``"3x1"`` or a scene file. The options are the command
     line's, in Python spelling: ``backend``, ``affordances`` (``"none"``, ``"oracle"``,
     ``"model:FILE"``), ``accuracy``, ``oracle_noise``, ``mode``, ``lambda_``, ``planning``,
-    ``exploration``, ``vote``, ``settle``, ``caution``, ``failures_by_objects``, ``objects_model``, ``best``, ``alpha``, ``gamma``, ``epsilon``, ``episodes``,
+    ``exploration``, ``vote``, ``settle``, ``caution``, ``failures_by_objects``, ``objects_model``, ``online_every``, ``best``, ``alpha``, ``gamma``, ``epsilon``, ``episodes``,
     ``max_steps``, ``seed``, ``q_budget_mib``, ``eval_episodes``, ``checkpoint_every``,
     ``force``; ``resume=True``
     goes on with the unfinished run in ``out``. Ctrl-C saves the run and raises

@@ -50,6 +50,13 @@ def test_failures_by_objects_is_the_command_lines(tmp_path, cli):
         tabletop.train("3x1", out=tmp_path / "bad", affordances="oracle", best=True, caution=0.05)
 
 
+def test_online_every_is_for_an_online_source_only(tmp_path):
+    with pytest.raises(ValueError, match="online_every = 5 is the cadence of an online learner"):
+        tabletop.train("3x1", out=tmp_path / "bad", affordances="oracle", online_every=5)
+    with pytest.raises(ValueError, match="online_every = 0: expected a whole number of steps"):
+        tabletop.train("3x1", out=tmp_path / "bad", affordances="online", online_every=0)
+
+
 def test_a_finished_run_is_not_replaced_without_force(tmp_path):
     tabletop.train("3x1", out=tmp_path / "r", episodes=5)
     with pytest.raises(ValueError, match="already holds a run"):

@@ -435,6 +435,7 @@ fn affordances(args: &BenchArgs) -> Result<()> {
             path: path.display().to_string(),
             kind: model.kind().name().to_string(),
             online: false,
+            online_every: 0,
             table: Some(std::sync::Arc::new(table)),
         },
         mode: Mode::Explore,

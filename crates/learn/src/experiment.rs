@@ -82,7 +82,12 @@ impl Method {
             let source = match &self.affordances {
                 AffordanceSpec::None => "none",
                 AffordanceSpec::Oracle { .. } => "oracle",
-                AffordanceSpec::Model { kind, online, .. } if *online => &format!("online {kind}"),
+                AffordanceSpec::Model {
+                    kind,
+                    online,
+                    online_every,
+                    ..
+                } if *online => &format!("online {kind}{}", every_label(*online_every)),
                 AffordanceSpec::Model { kind, .. } => kind,
             };
             return format!(
@@ -94,8 +99,17 @@ impl Method {
         match &self.affordances {
             AffordanceSpec::None => "classic".into(),
             AffordanceSpec::Oracle { .. } => format!("affordances ({})", self.mode.name()),
-            AffordanceSpec::Model { kind, online, .. } if *online => {
-                format!("online {kind} ({})", self.mode.name())
+            AffordanceSpec::Model {
+                kind,
+                online,
+                online_every,
+                ..
+            } if *online => {
+                format!(
+                    "online {kind}{} ({})",
+                    every_label(*online_every),
+                    self.mode.name()
+                )
             }
             AffordanceSpec::Model { kind, .. } => format!("{kind} ({})", self.mode.name()),
         }
@@ -240,4 +254,13 @@ pub fn run_all_with<E: Env, T: Send>(
             keep(spec, spec.run_with(&mut env, source, &mut NoObserver))
         })
         .collect()
+}
+
+/// An online learner's update cadence in a label, when not its default.
+fn every_label(every: u32) -> String {
+    if every == 0 {
+        String::new()
+    } else {
+        format!(" every {every}")
+    }
 }

@@ -28,6 +28,9 @@ pub enum AffordanceSpec {
         /// The model goes on learning from the run's own outcomes.
         #[serde(default, skip_serializing_if = "std::ops::Not::not")]
         online: bool,
+        /// Online: the steps between the learner's updates (0: its default).
+        #[serde(default, skip_serializing_if = "is_zero")]
+        online_every: u32,
         #[serde(skip)]
         table: Option<Arc<AffordanceTable>>,
     },
@@ -155,4 +158,8 @@ impl Affordances for AffordanceSource {
             _ => Err("this source learns nothing to restore".into()),
         }
     }
+}
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
 }

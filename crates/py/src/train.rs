@@ -56,7 +56,7 @@ fn records_list<'py>(
 /// Trains a run into `out` (or goes on with the unfinished one there, `resume`), and returns
 /// `(records, summary_json, out)`.
 #[pyfunction]
-#[pyo3(signature = (scene, out, *, backend="grid", affordances="none", accuracy=0.9, oracle_noise="fixed", mode="explore", lambda_=0.0, planning=0, exploration="epsilon-greedy", vote=false, settle=0.0, caution=0.0, failures_by_objects=false, objects_model=false, best=false, alpha=0.3, gamma=0.9, epsilon=0.1, episodes=1000, max_steps=100, seed=0, q_budget_mib=None, eval_episodes=10, checkpoint_every=None, force=false, resume=false))]
+#[pyo3(signature = (scene, out, *, backend="grid", affordances="none", accuracy=0.9, oracle_noise="fixed", mode="explore", lambda_=0.0, planning=0, exploration="epsilon-greedy", vote=false, settle=0.0, caution=0.0, failures_by_objects=false, objects_model=false, online_every=None, best=false, alpha=0.3, gamma=0.9, epsilon=0.1, episodes=1000, max_steps=100, seed=0, q_budget_mib=None, eval_episodes=10, checkpoint_every=None, force=false, resume=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn train<'py>(
     py: Python<'py>,
@@ -75,6 +75,7 @@ pub fn train<'py>(
     caution: f64,
     failures_by_objects: bool,
     objects_model: bool,
+    online_every: Option<u32>,
     best: bool,
     alpha: f64,
     gamma: f64,
@@ -121,6 +122,14 @@ pub fn train<'py>(
                 caution,
                 failures_by_objects,
                 objects_model,
+                online_every: match online_every {
+                    Some(0) => {
+                        return Err(PyValueError::new_err(
+                            "online_every = 0: expected a whole number of steps, at least 1",
+                        ));
+                    }
+                    every => every.unwrap_or(0),
+                },
                 best,
             },
             sarsa: SarsaConfig {

@@ -115,6 +115,7 @@ impl ReproduceConfig {
             path: String::new(),
             kind: learned.kind.clone(),
             online: false,
+            online_every: 0,
             table: None,
         };
         let mut columns = vec![
@@ -150,6 +151,7 @@ impl ReproduceConfig {
                 path: camera.path.clone(),
                 kind: "cnn".into(),
                 online: false,
+                online_every: 0,
                 table: None,
             };
             columns.push((Method::best(cnn), None));
@@ -180,6 +182,7 @@ impl ReproduceConfig {
                     path: model.path.clone(),
                     kind: learned.kind.clone(),
                     online: false,
+                    online_every: 0,
                     table: Some(table),
                 };
                 Some(method)

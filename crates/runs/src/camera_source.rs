@@ -75,6 +75,12 @@ pub fn run_environment(
     let (env, sight) = AnyEnv::sensing(scene, max_steps, Some(eyes))?;
     let grid = scene.scene.grid;
     let source = if online {
+        let mut online_config = online_config;
+        if let AffordanceSpec::Model { online_every, .. } = method.affordances
+            && online_every != 0
+        {
+            online_config.every = online_every as usize;
+        }
         let seed = stream_seed(run_seed, ONLINE_STREAM);
         CameraAffordances::online(OnlineModel::new(model, online_config, seed)?, sight, grid)
     } else {
@@ -298,6 +304,7 @@ mod tests {
             path: file.display().to_string(),
             kind: "cnn".into(),
             online: false,
+            online_every: 0,
             table: None,
         };
         let threshold = |method: &Method| camera_model(method).unwrap().unwrap().info.threshold;

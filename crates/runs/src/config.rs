@@ -141,6 +141,7 @@ pub fn affordance_spec(source: &str, accuracy: f64, noise: OracleNoise) -> Resul
             path: String::new(),
             kind: "cnn".into(),
             online: true,
+            online_every: 0,
             table: None,
         },
         other => match other.strip_prefix("online:") {
@@ -148,12 +149,14 @@ pub fn affordance_spec(source: &str, accuracy: f64, noise: OracleNoise) -> Resul
                 path: path.to_string(),
                 kind: String::new(),
                 online: true,
+                online_every: 0,
                 table: None,
             },
             None => AffordanceSpec::Model {
                 path: other.trim_start_matches("model:").to_string(),
                 kind: String::new(),
                 online: false,
+                online_every: 0,
                 table: None,
             },
         },
@@ -169,6 +172,7 @@ pub fn load_affordances(method: &mut Method, grid: Grid) -> Result<()> {
         kind,
         online,
         table,
+        ..
     } = &mut method.affordances
     {
         if *online && path.is_empty() {
@@ -226,6 +230,8 @@ pub struct MethodOptions {
     pub failures_by_objects: bool,
     /// The guided search's steps counted in a model of the objects' placement.
     pub objects_model: bool,
+    /// An online source's steps between its learner's updates (0: the learner's default).
+    pub online_every: u32,
     /// The project's best method; the mode and the other techniques must then be left as they
     /// are.
     pub best: bool,
@@ -246,6 +252,7 @@ impl Default for MethodOptions {
             caution: 0.0,
             failures_by_objects: false,
             objects_model: false,
+            online_every: 0,
             best: false,
         }
     }
@@ -254,7 +261,22 @@ impl Default for MethodOptions {
 impl MethodOptions {
     /// The method, checked; a model source's file is not yet read (see [`load_affordances`]).
     pub fn method(&self) -> Result<Method> {
-        let affordances = affordance_spec(&self.affordances, self.accuracy, self.oracle_noise)?;
+        let mut affordances = affordance_spec(&self.affordances, self.accuracy, self.oracle_noise)?;
+        if self.online_every != 0 {
+            let AffordanceSpec::Model {
+                online: true,
+                online_every,
+                ..
+            } = &mut affordances
+            else {
+                bail!(
+                    "online_every = {} is the cadence of an online learner: it needs --affordances online or online:FILE, not {}",
+                    self.online_every,
+                    self.affordances
+                );
+            };
+            *online_every = self.online_every;
+        }
         let method = if self.best {
             let plain = MethodOptions::default();
             if self.mode != plain.mode

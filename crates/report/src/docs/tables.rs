@@ -56,6 +56,7 @@ fn best(source: &str, settle: Option<f64>) -> String {
             path: String::new(),
             kind: kind.into(),
             online: false,
+            online_every: 0,
             table: None,
         },
     };
